@@ -1,0 +1,22 @@
+# Two commands set everything up on a fresh machine: `make demo` and `make test`.
+VENV ?= .venv
+PYTHON ?= python3
+BIN := $(VENV)/bin
+
+$(BIN)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[dev]'
+	touch $@
+
+.PHONY: install demo test lint
+install: $(BIN)/.installed
+
+demo: install
+	$(BIN)/afs-study demo
+
+lint: install
+	$(BIN)/ruff check app tests benchmarks
+
+test: lint
+	$(BIN)/pytest

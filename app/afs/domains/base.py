@@ -1,0 +1,128 @@
+"""The tabular MDP every domain compiles to.
+
+A domain is plain arrays: transitions are stored sparsely as a fixed number ``K`` of successor
+entries per (state, action), so planning is a handful of vectorised numpy operations (no Python
+loop over states). Everything the learner may use is public; ``true_labels`` is the hidden NSE
+ground truth that only the simulated human (and evaluation) may read.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from app.afs.labels import PENALTY
+
+
+@dataclass(frozen=True, eq=False)
+class TabularMDP:
+    """A finite MDP with NSE ground truth and the features the learner sees.
+
+    Attributes
+    ----------
+    name : str
+        Domain name, e.g. ``"vase"`` or ``"delivery"``.
+    instance : str
+        Which map of the domain this is (``"train"``, ``"test1"``, ...).
+    action_names : tuple of str
+        Name of each action index (``"up"``, ``"down"``, ``"left"``, ``"right"``, ...).
+    next_states : ndarray of int, shape (S, A, K)
+        Successor state of each of the K transition entries of (s, a).
+    probs : ndarray of float, shape (S, A, K)
+        Probability of each entry; rows sum to 1 over K (unused entries have probability 0).
+    step_cost : ndarray of float, shape (S, A)
+        Primary-objective cost R_T as a cost (1 per step, 0 in goal states).
+    valid_actions : ndarray of bool, shape (S, A)
+        Actions that are meaningful in s (moves always; pick/wrap/place only where they apply).
+        Planning, queries and label PMFs only consider valid actions.
+    start_state : int
+        Index of the initial state.
+    goal : ndarray of bool, shape (S,)
+        Absorbing goal states (every action loops with cost 0).
+    cells : ndarray of int, shape (S, 2)
+        (x, y) grid cell of each state, for display.
+    state_feature_names : tuple of str
+        Names of the columns of ``state_features``.
+    state_features : ndarray of int, shape (S, F)
+        Binary features of each state used for clustering (the paper's lists).
+    sa_feature_names : tuple of str
+        Names of the columns of ``sa_features``.
+    sa_features : ndarray of int, shape (S, A, G)
+        The row the NSE classifier sees for (s, a): state features plus the action (and, where
+        the domain's NSE is caused by where a move leads, the features of that cell).
+    true_labels : ndarray of int, shape (S, A)
+        True NSE label p*(s, a); hidden from the learner.
+    state_info : list of dict
+        Per-state description for people and for the web layer (cell, carried object, ...).
+    meta : dict
+        Domain-specific data (map text, object positions, obstacle kinds) for rendering.
+    """
+
+    name: str
+    instance: str
+    action_names: tuple[str, ...]
+    next_states: np.ndarray
+    probs: np.ndarray
+    step_cost: np.ndarray
+    valid_actions: np.ndarray
+    start_state: int
+    goal: np.ndarray
+    cells: np.ndarray
+    state_feature_names: tuple[str, ...]
+    state_features: np.ndarray
+    sa_feature_names: tuple[str, ...]
+    sa_features: np.ndarray
+    true_labels: np.ndarray
+    state_info: list[dict[str, Any]] = field(repr=False)
+    meta: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        n_states, n_actions, _ = self.next_states.shape
+        expected = {
+            "probs": (self.probs.shape[:2], (n_states, n_actions)),
+            "step_cost": (self.step_cost.shape, (n_states, n_actions)),
+            "valid_actions": (self.valid_actions.shape, (n_states, n_actions)),
+            "true_labels": (self.true_labels.shape, (n_states, n_actions)),
+            "sa_features": (self.sa_features.shape[:2], (n_states, n_actions)),
+            "goal": (self.goal.shape, (n_states,)),
+            "cells": (self.cells.shape, (n_states, 2)),
+            "state_features": (self.state_features.shape[:1], (n_states,)),
+        }
+        for name, (got, want) in expected.items():
+            if tuple(got) != tuple(want):
+                raise ValueError(f"{self.name}: {name} has shape {got}, expected {want}")
+        if not np.allclose(self.probs.sum(axis=2), 1.0):
+            raise ValueError(f"{self.name}: transition probabilities do not sum to 1")
+        if not self.valid_actions.any(axis=1).all():
+            raise ValueError(f"{self.name}: some state has no valid action")
+        for array in (self.next_states, self.probs, self.step_cost, self.valid_actions,
+                      self.true_labels, self.sa_features, self.state_features, self.goal):
+            array.setflags(write=False)
+
+    @property
+    def n_states(self) -> int:
+        return self.next_states.shape[0]
+
+    @property
+    def n_actions(self) -> int:
+        return self.next_states.shape[1]
+
+    @property
+    def true_penalty(self) -> np.ndarray:
+        """True NSE penalty R_N(s, a) as a cost, shape (S, A)."""
+        return PENALTY[self.true_labels]
+
+    def intended_next_state(self, state: int, action: int) -> int:
+        """The most likely successor of (state, action): where the action is meant to lead."""
+        return int(self.next_states[state, action, np.argmax(self.probs[state, action])])
+
+    def action_index(self, name: str) -> int:
+        """Index of the action called ``name``."""
+        try:
+            return self.action_names.index(name)
+        except ValueError:
+            raise ValueError(
+                f"unknown action {name!r} for {self.name}; expected one of {self.action_names}"
+            ) from None

@@ -1,0 +1,114 @@
+"""The paper's selection strategies (conditions and baselines) as parts plugged into one learner.
+
+==================  ==========================  =======================================
+strategy            where to ask                how to ask
+==================  ==========================  =======================================
+afs                 clusters + IG (Alg. 1)      feedback utility (Eq. 4)
+afs_random_states   uniformly at random         feedback utility (Eq. 4)
+afs_fixed_dam       clusters + IG (Alg. 1)      always one format (DAM by default)
+cost_sensitive      clusters + IG (Alg. 1)      cheapest format
+most_probable       clusters + IG (Alg. 1)      highest psi
+ri                  uniformly at random         max expected information gain, beta-model
+==================  ==========================  =======================================
+
+RI (Ghosal et al. 2023) has no notion of critical states, so it asks in random states. The
+reference agents ``naive`` (no learning) and ``oracle`` (true R_N) need no learner at all.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from app.afs.domains.base import TabularMDP
+from app.afs.learner import Learner, LearnerConfig
+from app.afs.nse_model import ModelCache
+from app.afs.preferences import PreferenceModel
+from app.afs.ri import RIFormatSelector
+from app.afs.selection import (
+    AFSFormatSelector,
+    CheapestFormatSelector,
+    ClusterStateSelector,
+    FixedFormatSelector,
+    FormatSelector,
+    MostProbableFormatSelector,
+    RandomStateSelector,
+    StateSelector,
+)
+
+STRATEGY_NAMES = ("afs", "afs_random_states", "afs_fixed_dam", "cost_sensitive", "most_probable",
+                  "ri")
+REFERENCE_AGENTS = ("naive", "oracle")
+
+_STATE_SELECTORS: dict[str, type] = {c.kind: c for c in (ClusterStateSelector,
+                                                        RandomStateSelector)}
+_FORMAT_SELECTORS: dict[str, type] = {c.kind: c for c in (
+    AFSFormatSelector, FixedFormatSelector, CheapestFormatSelector, MostProbableFormatSelector,
+    RIFormatSelector)}
+
+
+@dataclass(frozen=True)
+class StrategyOptions:
+    """Knobs of the strategies' parts; each strategy reads the ones that concern it."""
+
+    n_clusters: int = 3
+    clustering: str = "kmeans"
+    utility: str = "paper"  # Eq. 4 as printed, or "numerator" (ablation)
+    ucb_epsilon: float = 1e-3  # Eq. 4 epsilon
+    fixed_format: str = "dam"
+    betas: Mapping[str, float] = field(default_factory=dict)  # RI rationality per format
+
+
+def make_selectors(name: str, options: StrategyOptions = StrategyOptions(),
+                   seed: int = 0) -> tuple[StateSelector, FormatSelector]:
+    """The (state selector, format selector) pair of strategy ``name``."""
+    if name not in STRATEGY_NAMES:
+        raise ValueError(f"unknown strategy {name!r}; expected one of {list(STRATEGY_NAMES)}")
+    clusters = ClusterStateSelector(options.n_clusters, options.clustering, random_state=seed)
+    afs = AFSFormatSelector(options.utility, options.ucb_epsilon)
+    return {
+        "afs": (clusters, afs),
+        "afs_random_states": (RandomStateSelector(), afs),
+        "afs_fixed_dam": (clusters, FixedFormatSelector(options.fixed_format)),
+        "cost_sensitive": (clusters, CheapestFormatSelector()),
+        "most_probable": (clusters, MostProbableFormatSelector()),
+        "ri": (RandomStateSelector(), RIFormatSelector(options.betas, random_state=seed)),
+    }[name]
+
+
+def make_learner(name: str, mdp: TabularMDP, preferences: PreferenceModel,
+                 config: LearnerConfig = LearnerConfig(),
+                 options: StrategyOptions = StrategyOptions(),
+                 model_cache: ModelCache | None = None) -> Learner:
+    """A fresh learner running strategy ``name``."""
+    state_selector, format_selector = make_selectors(name, options, seed=config.seed)
+    return Learner(mdp, preferences, state_selector, format_selector, config, strategy=name,
+                   model_cache=model_cache)
+
+
+def restore_learner(mdp: TabularMDP, state: Mapping[str, Any],
+                    model_cache: ModelCache | None = None) -> Learner:
+    """Rebuild a learner from ``Learner.to_state()`` output; it continues exactly as it was."""
+    try:
+        ss, fs = state["state_selector"], state["format_selector"]
+        state_selector = _STATE_SELECTORS[ss["kind"]](**ss["params"])
+        format_selector = _FORMAT_SELECTORS[fs["kind"]](**fs["params"])
+        config = LearnerConfig(**state["config"])
+        preferences = PreferenceModel.from_dict(state["preferences"])
+    except KeyError as exc:
+        raise ValueError(f"learner state is missing or has an unknown entry: {exc}") from None
+    learner = Learner(mdp, preferences, state_selector, format_selector, config,
+                      strategy=state.get("strategy", "custom"), model_cache=model_cache)
+    return learner.restore(state)
+
+
+def reference_labels(name: str, mdp: TabularMDP) -> np.ndarray:
+    """NSE labels assumed by a reference agent: none for ``naive``, the truth for ``oracle``."""
+    if name == "naive":
+        return np.zeros((mdp.n_states, mdp.n_actions), dtype=np.int8)
+    if name == "oracle":
+        return mdp.true_labels.astype(np.int8)
+    raise ValueError(f"unknown reference agent {name!r}; expected one of {list(REFERENCE_AGENTS)}")

@@ -1,0 +1,72 @@
+"""Time of one learner iteration (observe + retrain + propose) on push and delivery.
+
+Run: ``.venv/bin/python benchmarks/learner_step.py [--runs 5] [--budget 400]``.
+
+Each run is a fresh AFS learner with the randomized search on, answered by the simulated human.
+An iteration is timed from the moment the answers arrive to the moment the next batch is ready
+(``observe`` then ``propose``), as a study server does it. "cold" runs give every learner its own
+empty model cache (a first participant); "shared" runs let the learners of one domain share a
+cache, as the server and the simulated experiments do. Iterations without feedback involve no
+retraining, so figures are also given for the iterations that retrained.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from app.afs.domains import load_domain
+from app.afs.human import SimulatedHuman
+from app.afs.learner import LearnerConfig
+from app.afs.nse_model import ModelCache
+from app.afs.preferences import KINOVA_PREFERENCES, SIMULATION_PREFERENCES
+from app.afs.strategies import make_learner
+
+
+def time_run(domain: str, seed: int, budget: float, cache: ModelCache | None) -> list[tuple]:
+    mdp = load_domain(domain)
+    prefs = KINOVA_PREFERENCES if domain == "delivery" else SIMULATION_PREFERENCES
+    learner = make_learner("afs", mdp, prefs, LearnerConfig(budget=budget, seed=seed),
+                           model_cache=cache)
+    human = SimulatedHuman(mdp, prefs, np.random.default_rng(seed))
+    batch = learner.propose()
+    samples = []
+    while True:
+        answers = human.respond(batch.queries)
+        start = time.perf_counter()
+        record = learner.observe(answers)
+        if not learner.done:
+            batch = learner.propose()
+        samples.append((time.perf_counter() - start, record["received"]))
+        if learner.done:
+            return samples
+
+
+def report(label: str, samples: list[tuple]) -> None:
+    for subset, rows in (("all iterations", samples),
+                         ("with retraining", [s for s in samples if s[1]])):
+        ms = 1000 * np.array([t for t, _ in rows])
+        print(f"  {label:<7} {subset:<16} n={len(ms):>4}  median {np.median(ms):6.1f} ms   "
+              f"p95 {np.percentile(ms, 95):6.1f} ms   max {ms.max():6.1f} ms")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--budget", type=float, default=400)
+    args = parser.parse_args()
+    print(f"AFS learner iteration, {args.runs} runs per domain, budget {args.budget:g}")
+    for domain in ("push", "delivery"):
+        print(f"{domain}:")
+        cold = [s for seed in range(args.runs) for s in time_run(domain, seed, args.budget, None)]
+        report("cold", cold)
+        shared_cache = ModelCache()
+        shared = [s for seed in range(args.runs)
+                  for s in time_run(domain, 100 + seed, args.budget, shared_cache)]
+        report("shared", shared)
+
+
+if __name__ == "__main__":
+    main()

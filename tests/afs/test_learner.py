@@ -1,0 +1,126 @@
+"""The learner as a resumable state machine (Algorithm 2)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from app.afs.formats import AnswerError
+from app.afs.human import SimulatedHuman
+from app.afs.learner import LearnerConfig
+from app.afs.preferences import KINOVA_PREFERENCES, SIMULATION_PREFERENCES
+from app.afs.strategies import STRATEGY_NAMES, StrategyOptions, make_learner, restore_learner
+
+
+def _run(learner, human, checkpoint=False):
+    """Run to the end; with ``checkpoint`` the learner is saved and rebuilt after every call."""
+    batches = []
+    while not learner.done:
+        if checkpoint:
+            learner = restore_learner(learner.mdp, json.loads(json.dumps(learner.to_state())))
+        batch = learner.propose()
+        batches.append(batch.to_dict())
+        if checkpoint:  # also between propose and observe, with a batch pending
+            learner = restore_learner(learner.mdp, json.loads(json.dumps(learner.to_state())))
+            assert learner.propose().to_dict() == batch.to_dict()
+        learner.observe(human.respond(batch.queries))
+    return learner, batches
+
+
+@pytest.mark.parametrize("strategy", ["afs", "ri"])
+def test_checkpoint_at_every_step_changes_nothing(delivery, strategy):
+    options = StrategyOptions(betas={"approval": 2.0, "dam": 0.5})
+    config = LearnerConfig(budget=40, seed=7)
+    plain, plain_batches = _run(
+        make_learner(strategy, delivery, KINOVA_PREFERENCES, config, options),
+        SimulatedHuman(delivery, KINOVA_PREFERENCES, np.random.default_rng(1)))
+    resumed, resumed_batches = _run(
+        make_learner(strategy, delivery, KINOVA_PREFERENCES, config, options),
+        SimulatedHuman(delivery, KINOVA_PREFERENCES, np.random.default_rng(1)), checkpoint=True)
+    assert resumed_batches == plain_batches
+    np.testing.assert_array_equal(resumed.q, plain.q)
+    np.testing.assert_array_equal(resumed.policy(), plain.policy())
+    assert resumed.to_state() == plain.to_state()
+
+
+def test_same_seed_same_run_other_seed_other_run(delivery):
+    def queries(seed):
+        learner = make_learner("afs", delivery, KINOVA_PREFERENCES, LearnerConfig(budget=20,
+                                                                                 seed=seed))
+        human = SimulatedHuman(delivery, KINOVA_PREFERENCES, np.random.default_rng(seed))
+        return _run(learner, human)[1]
+
+    assert queries(3) == queries(3)
+    assert queries(3) != queries(4)
+
+
+def test_budget_drops_by_the_format_cost_even_without_feedback(tiny_vase):
+    learner = make_learner("afs", tiny_vase, SIMULATION_PREFERENCES, LearnerConfig(budget=30))
+    batch = learner.propose()
+    learner.observe(None)  # no feedback received
+    assert learner.budget == 30 - SIMULATION_PREFERENCES.cost[batch.format]
+    assert learner.t == 2
+    assert learner.counts[batch.format] == 0 and learner.values[batch.format] == 0.0
+    assert not learner.observed.any()
+
+
+def test_feedback_updates_labels_model_and_format_value(tiny_vase):
+    learner = make_learner("afs_fixed_dam", tiny_vase, SIMULATION_PREFERENCES,
+                           LearnerConfig(budget=30))
+    human = SimulatedHuman(tiny_vase, SIMULATION_PREFERENCES, np.random.default_rng(0))
+    batch = learner.propose()
+    answers = [human.answer(q) for q in batch.queries]
+    record = learner.observe(answers)
+    for query, answer in zip(batch.queries, answers, strict=True):
+        demo = tiny_vase.action_index(answer["demonstration"])
+        assert learner.observed[query.state, demo] and learner.p[query.state, demo] == 0
+    assert record["received"] and learner.counts["dam"] == 1
+    assert learner.values["dam"] == pytest.approx(record["kl_omega"]) and record["kl_omega"] >= 0
+
+
+
+def test_a_bad_answer_changes_nothing(tiny_vase):
+    learner = make_learner("afs", tiny_vase, SIMULATION_PREFERENCES, LearnerConfig(budget=30))
+    batch = learner.propose()
+    before = learner.to_state()
+    answers = [{"nonsense": 1}] * len(batch.queries)
+    with pytest.raises(AnswerError, match=r"answers\[0\]"):
+        learner.observe(answers)
+    with pytest.raises(AnswerError, match="expected"):
+        learner.observe([])
+    assert learner.to_state() == before
+
+
+def test_learning_stops_when_the_budget_is_spent(tiny_vase):
+    learner = make_learner("cost_sensitive", tiny_vase, SIMULATION_PREFERENCES,
+                           LearnerConfig(budget=12))
+    human = SimulatedHuman(tiny_vase, SIMULATION_PREFERENCES, np.random.default_rng(0))
+    learner, _ = _run(learner, human)
+    assert learner.stop_reason == "budget" and learner.budget <= 0
+    assert len(learner.history) == 3  # cheapest cost 5: 12 -> 7 -> 2 -> -3
+    with pytest.raises(RuntimeError, match="stopped"):
+        learner.propose()
+
+
+def test_kld_stopping_ends_before_the_budget(delivery):
+    config = LearnerConfig(budget=400, stopping="kld", delta=0.5, seed=1)
+    learner = make_learner("afs", delivery, KINOVA_PREFERENCES, config)
+    human = SimulatedHuman(delivery, KINOVA_PREFERENCES, np.random.default_rng(1))
+    learner, _ = _run(learner, human)
+    assert learner.stop_reason == "kld" and learner.budget > 0
+
+
+@pytest.mark.parametrize("strategy", STRATEGY_NAMES)
+def test_every_strategy_runs_on_every_offered_format(tiny_vase, strategy):
+    learner = make_learner(strategy, tiny_vase, SIMULATION_PREFERENCES, LearnerConfig(budget=40))
+    human = SimulatedHuman(tiny_vase, SIMULATION_PREFERENCES, np.random.default_rng(2))
+    learner, batches = _run(learner, human)
+    assert batches and all(b["format"] in SIMULATION_PREFERENCES.formats for b in batches)
+
+
+def test_restoring_into_another_domain_is_refused(tiny_vase, delivery):
+    state = make_learner("afs", tiny_vase, SIMULATION_PREFERENCES).to_state()
+    with pytest.raises(ValueError, match="domain"):
+        restore_learner(delivery, state)

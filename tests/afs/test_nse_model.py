@@ -1,0 +1,183 @@
+"""The NSE classifier: search on unique rows, exact caching, unique-row prediction."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from sklearn.base import clone
+from sklearn.exceptions import NotFittedError
+
+from app.afs.labels import Label
+from app.afs.nse_model import (
+    FALLBACK_PARAMS,
+    ModelCache,
+    NSEClassifier,
+    canonical_training_set,
+    predict_table,
+)
+
+#: All (b, w, h, action) rows of a push-like domain: three binary features, six actions.
+GRID = np.array([[b, w, h, a] for b in (0, 1) for w in (0, 1) for h in (0, 1) for a in range(6)])
+
+
+def _true_label(X: np.ndarray) -> np.ndarray:
+    """Severe when pushing (a < 2) a box onto h, mild when pushing a box elsewhere."""
+    pushing_box = (X[:, 0] == 1) & (X[:, 3] < 2)
+    return np.where(pushing_box & (X[:, 2] == 1), 2, np.where(pushing_box, 1, 0))
+
+
+def _sample(rng: np.random.Generator, n: int, noise: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    X = GRID[rng.integers(len(GRID), size=n)]
+    y = _true_label(X)
+    flip = rng.random(n) < noise
+    y[flip] = rng.integers(0, 3, size=int(flip.sum()))
+    return X, y
+
+
+def test_fit_returns_self_and_learns_the_rule() -> None:
+    X, y = _sample(np.random.default_rng(0), 300)
+    model = NSEClassifier()
+    assert model.fit(X, y) is model
+    assert model.search_results_ and model.best_params_.keys() >= {"n_estimators", "max_depth"}
+    assert set(model.classes_) == {0, 1, 2}
+    pred = model.predict(GRID)
+    assert pred.dtype == np.int64 and set(np.unique(pred)) <= {0, 1, 2}
+    assert (pred == _true_label(GRID)).mean() >= 0.9
+
+
+def test_search_picks_the_setting_with_lowest_cv_mse() -> None:
+    X, y = _sample(np.random.default_rng(1), 200, noise=0.1)
+    model = NSEClassifier(n_iter=8).fit(X, y)
+    assert len(model.search_results_) == 8
+    mses = [mse for _, mse in model.search_results_]
+    best = model.search_results_[int(np.argmin(mses))][0]
+    assert model.best_params_ == best
+    assert min(mses) < max(mses)  # the sign matters: the winner is not the worst setting
+
+
+def test_fit_depends_only_on_the_multiset_of_rows() -> None:
+    rng = np.random.default_rng(2)
+    X, y = _sample(rng, 250, noise=0.2)
+    perm = rng.permutation(len(X))
+    a = NSEClassifier().fit(X, y)
+    b = NSEClassifier().fit(X[perm], y[perm])
+    assert a.best_params_ == b.best_params_
+    np.testing.assert_array_equal(a.predict(GRID), b.predict(GRID))
+    np.testing.assert_array_equal(
+        a.estimator_.predict_proba(GRID), b.estimator_.predict_proba(GRID)
+    )
+
+
+def test_same_seed_same_model_other_seed_may_differ() -> None:
+    X, y = _sample(np.random.default_rng(3), 150, noise=0.3)
+    first = NSEClassifier(random_state=5).fit(X, y)
+    again = NSEClassifier(random_state=5).fit(X, y)
+    np.testing.assert_array_equal(first.predict(GRID), again.predict(GRID))
+    assert first.best_params_ == again.best_params_
+    others = [NSEClassifier(random_state=s).fit(X, y).best_params_ for s in range(6, 10)]
+    assert any(p != first.best_params_ for p in others)
+
+
+def test_cache_never_changes_predictions_on_a_growing_training_set() -> None:
+    rng = np.random.default_rng(4)
+    cached = NSEClassifier(n_iter=3, cache=ModelCache())
+    uncached = NSEClassifier(n_iter=3, cache=ModelCache(maxsize=0))
+    X = np.empty((0, 4), dtype=int)
+    y = np.empty(0, dtype=int)
+    for step in range(40):
+        if step % 5 != 4:  # every fifth step refits the same set, shuffled
+            X_new, y_new = _sample(rng, int(rng.integers(1, 12)), noise=0.05)
+            X, y = np.vstack([X, X_new]), np.concatenate([y, y_new])
+        perm = rng.permutation(len(y))
+        cached.fit(X[perm], y[perm])
+        uncached.fit(X, y)
+        np.testing.assert_array_equal(cached.predict(GRID), uncached.predict(GRID))
+        assert cached.best_params_ == uncached.best_params_
+    assert cached.cache.info().hits > 0
+    assert uncached.cache.info().hits == 0 and uncached.cache.info().size == 0
+
+
+def test_second_identical_fit_is_a_cache_hit_even_with_other_multiplicities() -> None:
+    X, y = _sample(np.random.default_rng(5), 120)
+    model = NSEClassifier().fit(X, y)
+    assert not model.cache_hit_
+    first_forest = model.estimator_
+    model.fit(X[::-1], y[::-1])
+    assert model.cache_hit_ and model.estimator_ is first_forest
+    # Repeating rows does not change the canonical training set: still a hit.
+    model.fit(np.vstack([X, X[:5]]), np.concatenate([y, y[:5]]))
+    assert model.cache_hit_ and model.estimator_ is first_forest
+
+
+def test_a_shared_cache_serves_two_classifiers_and_is_bounded() -> None:
+    rng = np.random.default_rng(6)
+    shared = ModelCache(maxsize=3)
+    X, y = _sample(rng, 80, noise=0.3)
+    a = NSEClassifier(n_iter=2, cache=shared).fit(X, y)
+    b = NSEClassifier(n_iter=2, cache=shared).fit(X, y)
+    assert b.cache_hit_ and b.estimator_ is a.estimator_
+    for n in (60, 70, 90, 100):
+        a.fit(*_sample(rng, n, noise=0.3))
+    assert shared.info().size <= 3
+    assert set(clone(a).get_params()) == {"n_iter", "cv", "param_distributions",
+                                          "random_state", "cache"}
+
+
+def test_identical_rows_are_merged_by_majority_with_ties_to_the_severer_label() -> None:
+    X = np.array([[0, 1], [0, 1], [0, 1], [1, 1], [1, 1], [2, 0]])
+    y = np.array([0, 0, 2, 0, 1, 2])
+    X_u, y_u = canonical_training_set(X, y)
+    np.testing.assert_array_equal(X_u, [[0, 1], [1, 1], [2, 0]])
+    np.testing.assert_array_equal(y_u, [0, 1, 2])  # majority safe; tie safe/mild -> mild
+
+
+def test_predict_broadcasts_unique_rows_back() -> None:
+    rng = np.random.default_rng(7)
+    model = NSEClassifier().fit(*_sample(rng, 200, noise=0.2))
+    X_query = GRID[rng.integers(len(GRID), size=500)]
+    np.testing.assert_array_equal(model.predict(X_query), model.estimator_.predict(X_query))
+    assert model.predict(np.empty((0, 4), dtype=int)).shape == (0,)
+
+
+def test_single_class_and_tiny_sets_are_handled() -> None:
+    only_safe = NSEClassifier().fit(GRID[:7], np.zeros(7, dtype=int))
+    assert only_safe.best_params_ == {} and not only_safe.search_results_
+    np.testing.assert_array_equal(only_safe.predict(GRID), np.zeros(len(GRID)))
+    only_mild = NSEClassifier().fit(GRID[:3], np.ones(3, dtype=int))
+    np.testing.assert_array_equal(only_mild.predict(GRID), np.ones(len(GRID)))
+    # Two distinct rows < cv = 3 folds: no search, the fallback forest fits them exactly.
+    tiny = NSEClassifier().fit(GRID[[0, 0, 6]], np.array([0, 0, 2]))
+    assert tiny.best_params_ == FALLBACK_PARAMS and not tiny.search_results_
+    np.testing.assert_array_equal(tiny.predict(GRID[[0, 6]]), [0, 2])
+
+
+def test_unfitted_model_refuses_to_predict() -> None:
+    with pytest.raises(NotFittedError):
+        NSEClassifier().predict(GRID)
+
+
+def test_fit_validates_inputs() -> None:
+    with pytest.raises(ValueError, match="codes"):
+        NSEClassifier().fit(GRID[:4], np.array([0, 1, 3, 0]))
+    with pytest.raises(ValueError, match="integer"):
+        NSEClassifier().fit(GRID[:4] + 0.5, np.zeros(4, dtype=int))
+    with pytest.raises(ValueError, match="entries"):
+        NSEClassifier().fit(GRID[:4], np.zeros(3, dtype=int))
+    model = NSEClassifier().fit(GRID[:6].astype(float), np.array([0, 1, 2, 0, 1, 2]))
+    with pytest.raises(ValueError, match="features"):
+        model.predict(GRID[:, :3])
+
+
+def test_predict_table_labels_every_valid_pair_and_invalid_ones_safe() -> None:
+    rng = np.random.default_rng(8)
+    model = NSEClassifier().fit(*_sample(rng, 300))
+    n_states = 40
+    sa = GRID[rng.integers(len(GRID), size=(n_states, 6))]
+    valid = rng.random((n_states, 6)) < 0.7
+    table = predict_table(model, sa, valid)
+    assert table.shape == (n_states, 6)
+    assert (table[~valid] == Label.SAFE).all()
+    np.testing.assert_array_equal(table[valid], model.predict(sa[valid]))
+    np.testing.assert_array_equal(predict_table(None, sa, valid), np.zeros((n_states, 6)))
+    with pytest.raises(ValueError, match="sa_features"):
+        predict_table(model, sa[:, :, 0], valid)
