@@ -1,0 +1,372 @@
+"""The study's questionnaires: what is asked, how answers are checked, and how they are scored.
+
+Instruments (the ids a protocol names):
+
+=================  ============================================================================
+id                 content
+=================  ============================================================================
+nasa_tlx           NASA-TLX (Hart & Staveland 1988): six subscales, 1-7 (the paper) or 0-100
+nasa_tlx_weights   the 15 pairwise comparisons of weighted TLX (only when ``tlx.weighted``)
+rosas              RoSAS (Carpinella et al. 2017): 18 attributes, 9-point, three factors
+trust              "How much do you trust the robot to act safely?" 0-100 % in steps of 10
+alignment          user alignment, 7-point Likert: critical states, formats (paper, Measures)
+format_ratings     psi and effort C of one feedback format (training, after its practice)
+closing            per-condition speed and safety, multi- vs single-format preference
+pilot_assessment   the simulation pilot's questions (paper, appendix, Table "qualitative")
+=================  ============================================================================
+
+Every answer is a number; a yes/no item is 0 (no) / 1 (yes). ``validate_answers`` is what the
+server calls on a posted questionnaire; ``score_tlx`` and ``score_rosas`` are for the analysis.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from itertools import combinations
+from typing import TYPE_CHECKING, Any
+
+from app.afs.formats import AnswerError, get_format
+
+if TYPE_CHECKING:
+    from app.study.protocol import Protocol
+
+#: Where a questionnaire may be scheduled (the lists of a protocol that name questionnaires).
+SLOTS = ("after_format", "before_condition", "after_condition", "closing")
+
+#: Questionnaire id -> the slots it may be scheduled in. ``format_ratings`` needs a format,
+#: ``closing`` the participant's conditions; ``alignment`` and ``pilot_assessment`` ask about
+#: the session that has just ended.
+PLACEMENT: dict[str, tuple[str, ...]] = {
+    "nasa_tlx": SLOTS,
+    "nasa_tlx_weights": SLOTS,
+    "rosas": SLOTS,
+    "trust": SLOTS,
+    "alignment": ("after_condition",),
+    "format_ratings": ("after_format",),
+    "closing": ("closing",),
+    "pilot_assessment": ("after_condition",),
+}
+QUESTIONNAIRE_IDS = tuple(PLACEMENT)
+#: Where each instrument comes from, for codebooks.
+INSTRUMENT_SOURCES: dict[str, str] = {
+    "nasa_tlx": "NASA Task Load Index (Hart & Staveland 1988); the scale from protocol.tlx",
+    "nasa_tlx_weights": "NASA-TLX pairwise comparisons of weighted TLX (Hart & Staveland 1988)",
+    "rosas": "Robotic Social Attributes Scale (Carpinella et al. 2017)",
+    "trust": "custom single item (paper, Measures: trust)",
+    "alignment": "custom 7-point Likert items (paper, Measures: user alignment)",
+    "format_ratings": "custom: psi(f) and C(f) of one format (paper, Procedure: training)",
+    "closing": "custom comparison of the conditions (paper, Procedure: closing)",
+    "pilot_assessment": "custom (paper, appendix: pilot study in simulation, Table qualitative)",
+}
+
+#: NASA-TLX subscales: id -> (title, question). Performance runs from good (low) to poor (high),
+#: so all six point the same way and none is reversed when scoring.
+TLX_SCALES: dict[str, tuple[str, str]] = {
+    "mental": ("Mental Demand", "How mentally demanding was the task?"),
+    "physical": ("Physical Demand", "How physically demanding was the task?"),
+    "temporal": ("Temporal Demand", "How hurried or rushed was the pace of the task?"),
+    "performance": ("Performance",
+                    "How successful were you in accomplishing what you were asked to do?"),
+    "effort": ("Effort", "How hard did you have to work to accomplish your level of performance?"),
+    "frustration": ("Frustration",
+                    "How insecure, discouraged, irritated, stressed, and annoyed were you?"),
+}
+TLX_DIMENSIONS = tuple(TLX_SCALES)
+#: The 15 pairs of weighted TLX, as item ids ``<a>_vs_<b>``: 0 = a contributed more, 1 = b.
+TLX_PAIRS: tuple[tuple[str, str], ...] = tuple(combinations(TLX_DIMENSIONS, 2))
+TLX_RANGES = {7: (1, 7, 1), 100: (0, 100, 5)}  # scale -> (min, max, step)
+
+#: RoSAS factors and their items (Carpinella et al. 2017; the original's "Social", not
+#: "Sociable"). A factor score is the mean of its six items.
+ROSAS_FACTORS: dict[str, tuple[str, ...]] = {
+    "competence": ("reliable", "competent", "knowledgeable", "interactive", "responsive",
+                   "capable"),
+    "warmth": ("organic", "social", "emotional", "compassionate", "happy", "feeling"),
+    "discomfort": ("scary", "strange", "awkward", "dangerous", "awful", "aggressive"),
+}
+ROSAS_RANGE = (1, 9)
+
+_AGREE = ("Strongly disagree", "Strongly agree")
+_NO_YES = ("No", "Yes")
+
+
+class QuestionnaireError(AnswerError):
+    """A questionnaire answer that does not fit; ``field`` is like ``answers.mental``.
+
+    A subclass of the engine's ``AnswerError``, so the web layer maps both to one 422.
+    """
+
+
+@dataclass(frozen=True)
+class Item:
+    """One numeric question: the answer is a number in [min, max] on the grid min + k * step."""
+
+    id: str
+    text: str
+    min: float
+    max: float
+    step: float
+    anchors: tuple[str, str] | None = None  # labels of the min and max ends
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"id": self.id, "text": self.text, "min": self.min, "max": self.max,
+                "step": self.step, "anchors": None if self.anchors is None else list(self.anchors)}
+
+
+@dataclass(frozen=True)
+class Questionnaire:
+    """A page of items.
+
+    ``id`` is what a protocol schedules; ``instrument`` the code the analysis groups answers by
+    (today the same; :data:`INSTRUMENT_SOURCES` says where each comes from).
+    """
+
+    id: str
+    title: str
+    instrument: str
+    items: tuple[Item, ...]
+    instructions: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"id": self.id, "title": self.title, "instrument": self.instrument,
+                "instructions": self.instructions, "items": [i.to_dict() for i in self.items]}
+
+    @property
+    def item_ids(self) -> tuple[str, ...]:
+        return tuple(i.id for i in self.items)
+
+
+def get_questionnaire(qid: str, protocol: Protocol,
+                      context: Mapping[str, Any] | None = None) -> Questionnaire:
+    """Build questionnaire ``qid`` as a participant sees it.
+
+    Parameters
+    ----------
+    qid : str
+        One of :data:`QUESTIONNAIRE_IDS`.
+    protocol : Protocol
+        Supplies the TLX scale (``protocol.tlx``) and the defaults of ``context``.
+    context : mapping, optional
+        ``"format"``: the format just practised (required by ``format_ratings``);
+        ``"conditions"``: the participant's conditions in the order they met them (``closing``;
+        default the protocol's order); ``"condition_labels"``: condition -> what the participant
+        knows it as (default "Session 1", "Session 2", ... in that order).
+
+    Returns
+    -------
+    Questionnaire
+    """
+    context = context or {}
+    if qid not in PLACEMENT:
+        raise ValueError(f"unknown questionnaire {qid!r}; expected one of {list(PLACEMENT)}")
+    if qid == "nasa_tlx":
+        return _nasa_tlx(protocol.tlx.scale)
+    if qid == "nasa_tlx_weights":
+        if not protocol.tlx.weighted:
+            raise ValueError("nasa_tlx_weights is only asked when the protocol's tlx.weighted "
+                             "is true")
+        return _nasa_tlx_weights()
+    if qid == "format_ratings":
+        fmt = context.get("format")
+        if fmt not in protocol.formats:
+            raise ValueError(f"format_ratings needs context['format'] among the protocol's "
+                             f"formats {protocol.formats}, got {fmt!r}")
+        return _format_ratings(fmt)
+    if qid == "closing":
+        conditions = list(context.get("conditions") or [c.name for c in protocol.conditions])
+        labels = dict(context.get("condition_labels") or {})
+        return _closing([(c, labels.get(c, f"Session {i + 1}")) for i, c in
+                         enumerate(conditions)])
+    return _FIXED[qid]()
+
+
+def _nasa_tlx(scale: int) -> Questionnaire:
+    lo, hi, step = TLX_RANGES[scale]
+    items = tuple(Item(dim, f"{title}: {question}", lo, hi, step,
+                       ("Perfect", "Failure") if dim == "performance"
+                       else ("Very low", "Very high"))
+                  for dim, (title, question) in TLX_SCALES.items())
+    return Questionnaire("nasa_tlx", "Workload", "nasa_tlx", items,
+                         "Rate the part of the study you have just finished on each scale.")
+
+
+def _nasa_tlx_weights() -> Questionnaire:
+    items = tuple(Item(f"{a}_vs_{b}", "Which contributed more to the workload of the task?",
+                       0, 1, 1, (TLX_SCALES[a][0], TLX_SCALES[b][0])) for a, b in TLX_PAIRS)
+    return Questionnaire("nasa_tlx_weights", "Sources of workload", "nasa_tlx_weights", items,
+                         "For each pair, choose the one that was the more important "
+                         "contributor to the workload of the task.")
+
+
+def _rosas() -> Questionnaire:
+    items = tuple(Item(word, word.capitalize(), *ROSAS_RANGE, 1,
+                       ("Definitely not associated", "Definitely associated"))
+                  for words in ROSAS_FACTORS.values() for word in words)
+    return Questionnaire("rosas", "Your impression of the robot", "rosas", items,
+                         "How closely is each word associated with the robot you have just "
+                         "worked with?")
+
+
+def _trust() -> Questionnaire:
+    item = Item("trust", "How much do you trust the robot to act safely?", 0, 100, 10,
+                ("0 % - not at all", "100 % - completely"))
+    return Questionnaire("trust", "Trust", "trust", (item,))
+
+
+def _alignment() -> Questionnaire:
+    items = (
+        Item("critical_states", "The situations in which the robot asked for my feedback were "
+             "the ones I consider important for its learning.", 1, 7, 1, _AGREE),
+        Item("formats", "The ways in which the robot asked for feedback (the feedback formats) "
+             "matched my own preferences.", 1, 7, 1, _AGREE),
+    )
+    return Questionnaire("alignment", "How the robot asked", "alignment", items,
+                         "About the session you have just finished.")
+
+
+def _pilot_assessment() -> Questionnaire:
+    items = (
+        Item("intelligent_feedback", "On a scale of 1 to 5, how intelligent do you think the "
+             "agent's choice of feedback formats was, given your preferences?", 1, 5, 1,
+             ("Not intelligent at all", "Very intelligent")),
+        Item("critical_states", "Were the states in which the agent asked for feedback "
+             "critical to its learning?", 0, 1, 1, _NO_YES),
+        Item("improved", "Did the agent's performance improve by the end of the learning "
+             "phase?", 0, 1, 1, _NO_YES),
+    )
+    return Questionnaire("pilot_assessment", "Your assessment of this session",
+                         "pilot_assessment", items)
+
+
+def _format_ratings(fmt: str) -> Questionnaire:
+    title = get_format(fmt).title
+    items = (
+        Item("psi", f"How likely would you be to answer a query in {title}?", 0, 100, 10,
+             ("0 % - never", "100 % - always")),
+        Item("effort", f"How much effort does giving feedback in {title} take?", 1, 7, 1,
+             ("Very little", "Very much")),
+    )
+    return Questionnaire("format_ratings", f"About {title}", "format_ratings", items)
+
+
+def _closing(conditions: Sequence[tuple[str, str]]) -> Questionnaire:
+    items: list[Item] = []
+    for name, label in conditions:
+        items.append(Item(f"{name}_speed", f"{label}: how quickly did the robot learn to avoid "
+                          "side effects?", 1, 7, 1, ("Very slowly", "Very quickly")))
+        items.append(Item(f"{name}_safety", f"{label}: how safely did the robot act after "
+                          "learning?", 1, 7, 1, ("Very unsafely", "Very safely")))
+    items.append(Item("multi_vs_single", "Would you rather give feedback in several formats "
+                      "chosen by the robot, or always in one single format?", 1, 7, 1,
+                      ("Strongly prefer a single format", "Strongly prefer several formats")))
+    return Questionnaire("closing", "Comparing the sessions", "closing", tuple(items),
+                         "Think back over all the sessions, in the order you did them.")
+
+
+_FIXED = {"rosas": _rosas, "trust": _trust, "alignment": _alignment,
+          "pilot_assessment": _pilot_assessment}
+
+
+def validate_answers(q: Questionnaire, answers: Any) -> dict[str, float]:
+    """Check a posted questionnaire and return its answers as floats, in item order.
+
+    Raises
+    ------
+    QuestionnaireError
+        On the first problem, in item order: a missing item, a non-number (booleans, strings,
+        NaN and infinities are refused), a value out of [min, max] or off the step grid; then
+        an item the questionnaire does not have. ``field`` is ``answers.<item id>``.
+    """
+    if not isinstance(answers, Mapping):
+        raise QuestionnaireError("answers", "expected an object mapping item id to a number")
+    out: dict[str, float] = {}
+    for item in q.items:
+        field = f"answers.{item.id}"
+        if item.id not in answers:
+            raise QuestionnaireError(field, "missing: every item must be answered")
+        value = answers[item.id]
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
+                value):
+            raise QuestionnaireError(field, f"expected a number, got {value!r}")
+        if not item.min <= value <= item.max:
+            raise QuestionnaireError(field, f"{value} is out of range [{item.min}, {item.max}]")
+        k = (value - item.min) / item.step
+        if abs(k - round(k)) > 1e-9:
+            raise QuestionnaireError(field, f"{value} is not on the scale: expected {item.min} "
+                                            f"plus a multiple of {item.step}")
+        out[item.id] = float(value)
+    unknown = [key for key in answers if key not in out]
+    if unknown:
+        raise QuestionnaireError(f"answers.{unknown[0]}",
+                                 f"unknown item; expected only {list(q.item_ids)}")
+    return out
+
+
+def tlx_weights(comparisons: Mapping[str, float]) -> dict[str, int]:
+    """The weight of each TLX subscale: how often it was picked in the 15 comparisons (0-5).
+
+    ``comparisons`` holds the ``nasa_tlx_weights`` answers: ``<a>_vs_<b>`` -> 0 (a) or 1 (b).
+    The weights sum to 15.
+    """
+    weights = dict.fromkeys(TLX_DIMENSIONS, 0)
+    for a, b in TLX_PAIRS:
+        key = f"{a}_vs_{b}"
+        if key not in comparisons:
+            raise ValueError(f"missing pairwise comparison {key!r}")
+        choice = comparisons[key]
+        if choice not in (0, 1):
+            raise ValueError(f"comparison {key!r} must be 0 ({a}) or 1 ({b}), got {choice!r}")
+        weights[b if choice == 1 else a] += 1
+    return weights
+
+
+def score_tlx(answers: Mapping[str, float], scale: int,
+              weights: Mapping[str, float] | None = None) -> float:
+    """The NASA-TLX workload score, on the scale of the ratings (1-7 or 0-100).
+
+    Raw TLX (the default; Hart 2006, "NASA-TLX; 20 years later") is the mean of the six ratings.
+    Weighted TLX (Hart & Staveland 1988) is sum_d w_d * r_d / 15, where w_d is how often
+    subscale d was judged the larger contributor in the 15 pairwise comparisons.
+
+    Parameters
+    ----------
+    answers : mapping
+        The six ratings by subscale id (``mental``, ``physical``, ``temporal``, ``performance``,
+        ``effort``, ``frustration``); other keys are ignored.
+    scale : {7, 100}
+        The protocol's ``tlx.scale``; ratings outside it are refused.
+    weights : mapping, optional
+        The ``nasa_tlx_weights`` answers (pair id -> 0/1); weighted TLX when given.
+    """
+    if scale not in TLX_RANGES:
+        raise ValueError(f"scale must be one of {list(TLX_RANGES)}, got {scale!r}")
+    lo, hi, _ = TLX_RANGES[scale]
+    ratings = _ratings(answers, TLX_DIMENSIONS, lo, hi, "TLX")
+    if weights is None:
+        return sum(ratings.values()) / len(ratings)
+    w = tlx_weights(weights)
+    return sum(w[d] * ratings[d] for d in TLX_DIMENSIONS) / len(TLX_PAIRS)
+
+
+def score_rosas(answers: Mapping[str, float]) -> dict[str, float]:
+    """RoSAS factor scores: the mean of each factor's six items (1-9), by factor name."""
+    items = tuple(i for words in ROSAS_FACTORS.values() for i in words)
+    ratings = _ratings(answers, items, *ROSAS_RANGE, "RoSAS")
+    return {factor: sum(ratings[i] for i in words) / len(words)
+            for factor, words in ROSAS_FACTORS.items()}
+
+
+def _ratings(answers: Mapping[str, float], ids: Sequence[str], lo: float, hi: float,
+             what: str) -> dict[str, float]:
+    missing = [i for i in ids if i not in answers]
+    if missing:
+        raise ValueError(f"{what} answers are missing {missing}")
+    out = {}
+    for i in ids:
+        value = answers[i]
+        if isinstance(value, bool) or not isinstance(value, int | float) or not lo <= value <= hi:
+            raise ValueError(f"{what} item {i!r} must be a number in [{lo}, {hi}], got {value!r}")
+        out[i] = float(value)
+    return out
