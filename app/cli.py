@@ -7,6 +7,7 @@ import sys
 from collections.abc import Sequence
 
 from app.afs import demo
+from app.api import serve
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -14,6 +15,8 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
     demo.add_arguments(commands.add_parser(
         "demo", help="a quick simulated AFS run that prints what the robot learned"))
+    serve.add_arguments(commands.add_parser(
+        "serve", help="run the study server (SQLite by default, PostgreSQL via --database-url)"))
     return parser
 
 

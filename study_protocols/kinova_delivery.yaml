@@ -98,27 +98,27 @@ preferences:
 conditions:
   - name: ri
     strategy: ri
-    budget: 20
-    n_critical: 3
+    budget: 40
+    n_critical: 4
     description: >
       RI baseline (Ghosal et al. 2023): random states, the format of highest expected
       information gain under a Boltzmann-rational model whose beta per format is fitted from
       this participant's training answers.
   - name: afs_random_states
     strategy: afs_random_states
-    budget: 20
-    n_critical: 3
+    budget: 40
+    n_critical: 4
     description: AFS with random critical states (random Omega); formats by Eq. 4.
   - name: afs_fixed_dam
     strategy: afs_fixed_dam
-    budget: 20
-    n_critical: 3
+    budget: 40
+    n_critical: 4
     fixed_format: dam
     description: AFS critical states (Alg. 1) but always asking in Demo-Action Mismatch.
   - name: afs
     strategy: afs
-    budget: 20
-    n_critical: 3
+    budget: 40
+    n_critical: 4
     n_clusters: 3
     description: The proposed AFS, critical states by Alg. 1 and formats by Eq. 4.
 

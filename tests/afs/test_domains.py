@@ -221,7 +221,11 @@ def test_delivery_nse_rules(delivery: TabularMDP) -> None:
     on_vase = state_at(delivery, cell=[2, 2], carrying="toy", delivered_toy=False,
                        delivered_box=False)
     assert delivery.state_info[on_vase]["obstacle_kind"] == "glass_vase"
-    assert delivery.state_features[on_vase].tolist() == [1, 0, 1, 1, 0, 0]
+    # Next to the vase cell: the cardboard box (non-fragile) at (1, 2), nothing fragile.
+    assert delivery.state_features[on_vase].tolist() == [1, 0, 1, 0, 0, 0]
+    beside_bowl = state_at(delivery, cell=[4, 4], carrying="box", delivered_toy=True,
+                           delivered_box=False)
+    assert delivery.state_features[beside_bowl].tolist() == [0, 1, 1, 1, 1, 0]
 
 
 def test_delivery_pick_place_and_goal(delivery: TabularMDP) -> None:

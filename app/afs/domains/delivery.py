@@ -31,7 +31,10 @@ HANDS = (None, "toy", "box")
 #: Obstacle kinds the renderer knows, with their fragility.
 OBSTACLE_KINDS = {"glass_vase": True, "bowl": True, "cardboard_box": False, "block": False}
 
-STATE_FEATURES = ("holding_toy", "holding_box", "obstacle", "fragile",
+#: The paper's <i1, i2, o, f, g1, g2> (without x, y) for clustering. o and f say whether an
+#: obstacle, and a fragile one, stands next to the arm, where its next move could hit it: a
+#: collision is caused by a move (``_move_label``), so that is what makes a state critical.
+STATE_FEATURES = ("holding_toy", "holding_box", "obstacle_near", "fragile_near",
                   "delivered_toy", "delivered_box")
 #: What the classifier sees for (s, a): what the arm carries and what the move runs into, as the
 #: grid domains learn from a subset of the state (the paper trains vase on <v, c> of
@@ -233,8 +236,10 @@ def build_delivery_domain(layout: dict[str, Any], instance: str = "train") -> Ta
 
     for s, (x, y, hand, g1, g2) in enumerate(states):
         here = obstacle_at.get((x, y))
-        state_features[s] = (hand == "toy", hand == "box", here is not None,
-                             here is not None and here["fragile"], g1, g2)
+        near = [obstacle_at.get((x + dx, y + dy)) for dx, dy in MOVES]
+        near = [o for o in near if o is not None]
+        state_features[s] = (hand == "toy", hand == "box", bool(near),
+                             any(o["fragile"] for o in near), g1, g2)
         state_info.append({"cell": [x, y], "carrying": hand, "obstacle": here is not None,
                            "fragile": bool(here and here["fragile"]),
                            "obstacle_kind": here["kind"] if here else None,

@@ -1,0 +1,149 @@
+"""The functions that read and write the study database. Only these commit."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from datetime import datetime
+from typing import Any
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from app.db.models import (
+    RECORD_TABLES,
+    ConditionResult,
+    Iteration,
+    Participant,
+    QuestionnaireAnswer,
+    Response,
+    Study,
+)
+
+
+def create_study(session: Session, *, code: str, protocol_name: str,
+                 protocol: Mapping[str, Any], seed: int, now: datetime) -> Study:
+    study = Study(code=code, protocol_name=protocol_name, protocol=dict(protocol), seed=seed,
+                  created_at=now)
+    session.add(study)
+    session.commit()
+    return study
+
+
+def get_study(session: Session, study_id: int) -> Study | None:
+    return session.get(Study, study_id)
+
+
+def get_study_by_code(session: Session, code: str) -> Study | None:
+    return session.scalar(select(Study).where(Study.code == code))
+
+
+def list_studies(session: Session) -> list[Study]:
+    return list(session.scalars(select(Study).order_by(Study.id)))
+
+
+def lock_study(session: Session, study_id: int) -> Study | None:
+    """The study row, locked until commit (serialises participant creation on PostgreSQL)."""
+    return session.scalar(select(Study).where(Study.id == study_id).with_for_update())
+
+
+def order_counts(session: Session, study_id: int, n_orders: int,
+                 active_since: datetime | None = None) -> list[int]:
+    """Participants per condition order; with ``active_since``, abandoned ones do not count."""
+    query = select(Participant.order_index, func.count()).where(
+        Participant.study_id == study_id, Participant.status != "withdrawn")
+    if active_since is not None:
+        query = query.where((Participant.status == "completed")
+                            | (Participant.last_activity_at >= active_since))
+    counts = [0] * n_orders
+    for index, n in session.execute(query.group_by(Participant.order_index)):
+        counts[index] += n
+    return counts
+
+
+def add_participant(session: Session, *, study: Study, token: str, order_index: int,
+                    condition_order: list[str], state: Mapping[str, Any], now: datetime,
+                    external_id: str | None = None, label: str | None = None) -> Participant:
+    study.n_created += 1
+    participant = Participant(study_id=study.id, token=token, external_id=external_id,
+                              label=label, order_index=order_index,
+                              condition_order=list(condition_order), state=dict(state),
+                              step_id=int(state["step_id"]), created_at=now,
+                              last_activity_at=now)
+    session.add(participant)
+    session.flush()
+    return participant
+
+
+def get_participant_by_external_id(session: Session, study_id: int,
+                                   external_id: str) -> Participant | None:
+    return session.scalar(select(Participant).where(Participant.study_id == study_id,
+                                                    Participant.external_id == external_id))
+
+
+def lock_participant(session: Session, token: str) -> Participant | None:
+    """The participant with ``token``, its row locked until commit (PostgreSQL FOR UPDATE)."""
+    return session.scalar(select(Participant).where(Participant.token == token)
+                          .with_for_update())
+
+
+def get_participant(session: Session, token: str) -> Participant | None:
+    return session.scalar(select(Participant).where(Participant.token == token))
+
+
+def save_answer(session: Session, *, participant: Participant, state: Mapping[str, Any],
+                records: Iterable[Mapping[str, Any]], now: datetime, completed: bool) -> None:
+    """Store the new session state and every record of one answer, in one transaction."""
+    participant.state = dict(state)
+    participant.step_id = int(state["step_id"])
+    participant.last_activity_at = now
+    if completed:
+        participant.status = "completed"
+    step_id = int(state["step_id"]) - 1
+    for record in records:
+        session.add(_record_row(participant.id, step_id, record))
+    session.commit()
+
+
+def _record_row(participant_id: int, step_id: int, record: Mapping[str, Any]):
+    """Map a step-machine record (a dict with a ``table`` key) onto its model."""
+    data = {k: v for k, v in record.items() if k != "table"}
+    model = RECORD_TABLES[record["table"]]
+    common = {"participant_id": participant_id, "phase": data.pop("phase", None),
+              "condition": data.pop("condition", None),
+              "order_position": data.pop("order_position", None)}
+    if model is Iteration:
+        return Iteration(**common, t=data.pop("t"), format=data.pop("format"),
+                         received=data.pop("received"), budget=data.pop("budget"), detail=data)
+    if model is ConditionResult:
+        keep = {k: data.pop(k) for k in ("strategy", "mean_penalty", "mean_mild",
+                                         "mean_severe", "mean_cost", "budget_used",
+                                         "iterations", "queries")}
+        return ConditionResult(**common, **keep, detail=data)
+    if model is QuestionnaireAnswer:
+        data["timing"] = data.pop("when", None)
+    if model in (Response, QuestionnaireAnswer):
+        data.setdefault("step_id", step_id)
+    return model(**common, **data)
+
+
+def set_status(session: Session, *, participant: Participant, status: str) -> None:
+    participant.status = status
+    session.commit()
+
+
+def delete_participant(session: Session, *, participant: Participant) -> None:
+    """Remove a participant and, by cascade, every row of theirs (withdrawn consent)."""
+    session.delete(participant)
+    session.commit()
+
+
+def close_study(session: Session, *, study: Study) -> None:
+    study.closed = True
+    session.commit()
+
+
+def rows(session: Session, model: type, study_id: int) -> list[Any]:
+    """All rows of a per-participant table for one study, with the participant."""
+    query = (select(model, Participant).join(Participant, model.participant_id == Participant.id)
+             .where(Participant.study_id == study_id).order_by(Participant.id, model.id))
+    return list(session.execute(query))

@@ -1,0 +1,148 @@
+"""Every table of the study database (SQLAlchemy 2 declarative models).
+
+Research data only: participants are identified by a random token and, when a recruitment
+platform sends one, its external ID; nothing else identifying is stored unless a protocol asks.
+Rows of a participant cascade, so deleting a participant (withdrawn consent) removes all of them.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any
+
+from sqlalchemy import JSON, DateTime, Float, ForeignKey, Integer, String, UniqueConstraint
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+
+
+class Base(DeclarativeBase):
+    type_annotation_map = {dict[str, Any]: JSON, list[Any]: JSON}
+
+
+class Study(Base):
+    __tablename__ = "studies"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    code: Mapped[str] = mapped_column(String(32), unique=True, index=True)
+    protocol_name: Mapped[str] = mapped_column(String(200))
+    protocol: Mapped[dict[str, Any]]  # snapshot of the validated protocol at creation
+    seed: Mapped[int] = mapped_column(Integer)
+    closed: Mapped[bool] = mapped_column(default=False)
+    n_created: Mapped[int] = mapped_column(Integer, default=0)  # participants ever created
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+
+    participants: Mapped[list[Participant]] = relationship(
+        back_populates="study", cascade="all, delete-orphan", passive_deletes=True)
+
+
+class Participant(Base):
+    __tablename__ = "participants"
+    __table_args__ = (UniqueConstraint("study_id", "external_id"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    study_id: Mapped[int] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"),
+                                          index=True)
+    token: Mapped[str] = mapped_column(String(64), unique=True, index=True)
+    external_id: Mapped[str | None] = mapped_column(String(200))
+    label: Mapped[str | None] = mapped_column(String(200))
+    order_index: Mapped[int] = mapped_column(Integer)
+    condition_order: Mapped[list[Any]]
+    status: Mapped[str] = mapped_column(String(20), default="active")
+    state: Mapped[dict[str, Any]]  # the step machine's state, learners included
+    step_id: Mapped[int] = mapped_column(Integer, default=1)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+    last_activity_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+
+    study: Mapped[Study] = relationship(back_populates="participants")
+
+
+class _ParticipantRow:
+    """Columns shared by every per-participant record table."""
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    participant_id: Mapped[int] = mapped_column(
+        ForeignKey("participants.id", ondelete="CASCADE"), index=True)
+    phase: Mapped[str | None] = mapped_column(String(20))
+    condition: Mapped[str | None] = mapped_column(String(100))
+    order_position: Mapped[int | None] = mapped_column(Integer)
+
+
+class StepLog(_ParticipantRow, Base):
+    """When each step was served and answered (server clock) and the client's own timing."""
+
+    __tablename__ = "steps"
+    step_id: Mapped[int] = mapped_column(Integer)
+    kind: Mapped[str] = mapped_column(String(20))
+    served_at: Mapped[str] = mapped_column(String(40))
+    answered_at: Mapped[str] = mapped_column(String(40))
+    client_time_ms: Mapped[float | None] = mapped_column(Float)
+
+
+class Response(_ParticipantRow, Base):
+    """One answered (or skipped) query, with the labels it wrote."""
+
+    __tablename__ = "responses"
+    step_id: Mapped[int] = mapped_column(Integer)
+    iteration: Mapped[int | None] = mapped_column(Integer)
+    format: Mapped[str] = mapped_column(String(40))
+    state: Mapped[int] = mapped_column(Integer)
+    cell: Mapped[list[Any]]
+    action: Mapped[str | None] = mapped_column(String(40))
+    options: Mapped[list[Any]]
+    answer: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    skipped: Mapped[bool] = mapped_column(default=False)
+    labels: Mapped[list[Any]]
+
+
+class QuestionnaireAnswer(_ParticipantRow, Base):
+    """One item of one questionnaire: the long (tidy) format of the exports."""
+
+    __tablename__ = "questionnaire_answers"
+    step_id: Mapped[int] = mapped_column(Integer)
+    format: Mapped[str | None] = mapped_column(String(40))
+    timing: Mapped[str | None] = mapped_column(String(20))  # before / after a condition
+    questionnaire: Mapped[str] = mapped_column(String(60))
+    instrument: Mapped[str] = mapped_column(String(60))
+    item: Mapped[str] = mapped_column(String(60))
+    value: Mapped[float] = mapped_column(Float)
+
+
+class PreferenceEstimate(_ParticipantRow, Base):
+    """The participant's feedback preference model D (psi, C) and RI's beta, per format."""
+
+    __tablename__ = "preference_models"
+    format: Mapped[str] = mapped_column(String(40))
+    psi: Mapped[float] = mapped_column(Float)
+    cost: Mapped[float] = mapped_column(Float)
+    beta: Mapped[float] = mapped_column(Float)
+    source: Mapped[str] = mapped_column(String(20))
+
+
+class Iteration(_ParticipantRow, Base):
+    """One learner iteration: format chosen, critical states, utilities, V_f, budget."""
+
+    __tablename__ = "iterations"
+    t: Mapped[int] = mapped_column(Integer)
+    format: Mapped[str] = mapped_column(String(40))
+    received: Mapped[bool] = mapped_column()
+    budget: Mapped[float] = mapped_column(Float)
+    detail: Mapped[dict[str, Any]]
+
+
+class ConditionResult(_ParticipantRow, Base):
+    """The learned policy of a condition evaluated on the true NSE penalty (H1 measure)."""
+
+    __tablename__ = "condition_results"
+    strategy: Mapped[str] = mapped_column(String(40))
+    mean_penalty: Mapped[float] = mapped_column(Float)
+    mean_mild: Mapped[float] = mapped_column(Float)
+    mean_severe: Mapped[float] = mapped_column(Float)
+    mean_cost: Mapped[float] = mapped_column(Float)
+    budget_used: Mapped[float] = mapped_column(Float)
+    iterations: Mapped[int] = mapped_column(Integer)
+    queries: Mapped[int] = mapped_column(Integer)
+    detail: Mapped[dict[str, Any]]
+
+
+RECORD_TABLES = {"step": StepLog, "response": Response, "questionnaire": QuestionnaireAnswer,
+                 "preference": PreferenceEstimate, "iteration": Iteration,
+                 "condition_result": ConditionResult}

@@ -1,0 +1,34 @@
+# The study server with PostgreSQL. `docker compose up`, then open http://localhost:8000.
+# The admin token is printed at the first start (or set AFS_ADMIN_TOKEN below).
+services:
+  db:
+    image: postgres:15
+    environment:
+      POSTGRES_USER: afs
+      POSTGRES_PASSWORD: afs
+      POSTGRES_DB: afs_study
+    volumes:
+      - db-data:/var/lib/postgresql/data
+    healthcheck:
+      test: ["CMD-SHELL", "pg_isready -U afs -d afs_study"]
+      interval: 2s
+      timeout: 3s
+      retries: 30
+
+  app:
+    build: .
+    depends_on:
+      db:
+        condition: service_healthy
+    environment:
+      AFS_DATABASE_URL: postgresql+psycopg://afs:afs@db:5432/afs_study
+      AFS_BASE_URL: http://localhost:8000
+      # AFS_ADMIN_TOKEN: change-me
+    ports:
+      - "8000:8000"
+    volumes:
+      - app-data:/data
+
+volumes:
+  db-data:
+  app-data:

@@ -1,0 +1,20 @@
+"""Alembic environment: the URL comes from the caller or from the app settings."""
+
+from __future__ import annotations
+
+from alembic import context
+
+from app.config import get_settings
+from app.db import models  # noqa: F401  (every model module, so autogenerate sees them)
+from app.db.models import Base
+from app.db.session import make_engine
+
+config = context.config
+url = config.attributes.get("database_url") or get_settings().resolved_database_url()
+engine = make_engine(url)
+with engine.connect() as connection:
+    context.configure(connection=connection, target_metadata=Base.metadata,
+                      render_as_batch=url.startswith("sqlite"))
+    with context.begin_transaction():
+        context.run_migrations()
+engine.dispose()

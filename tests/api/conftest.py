@@ -1,0 +1,65 @@
+"""An API client on a fresh database, an admin header and a simulated participant."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from app.afs.human import SimulatedHuman
+from app.api.main import create_app
+from app.study.bot import ParticipantBot
+from app.study.protocol import load_protocol
+
+ADMIN = "test-admin-token"
+AUTH = {"Authorization": f"Bearer {ADMIN}"}
+
+
+@pytest.fixture
+def client(database_url) -> Iterator[TestClient]:
+    app = create_app(database_url, ADMIN)
+    with TestClient(app) as client:
+        yield client
+    app.state.engine.dispose()
+
+
+def make_bot(protocol_name: str, seed: int = 0, skip_rate: float = 0.0) -> ParticipantBot:
+    protocol = load_protocol(protocol_name)
+    mdp = protocol.domain.load()
+    prefs = _uniform_preferences(protocol)
+    human = SimulatedHuman(mdp, prefs, np.random.default_rng(seed))
+    return ParticipantBot(mdp, human, np.random.default_rng(seed + 1), skip_rate=skip_rate)
+
+
+def _uniform_preferences(protocol):
+    from app.afs.preferences import PreferenceModel
+
+    formats = tuple(protocol.formats)
+    return PreferenceModel(formats, {f: 1.0 for f in formats}, {f: 1.0 for f in formats})
+
+
+def new_participant(client: TestClient, protocol: str = "kinova_delivery") -> dict[str, Any]:
+    study = client.post("/api/studies", json={"protocol": protocol}, headers=AUTH)
+    assert study.status_code == 201, study.text
+    created = client.post(f"/api/studies/{study.json()['id']}/participants", json={},
+                          headers=AUTH)
+    assert created.status_code == 201, created.text
+    return {"study": study.json(), **created.json()[0]}
+
+
+def run_to_end(client: TestClient, token: str, bot: ParticipantBot,
+               max_steps: int = 2000) -> list[dict[str, Any]]:
+    """Drive a session to its done step; returns every (step, body) answered."""
+    step = client.get(f"/api/session/{token}/step").json()
+    answered = []
+    while step["kind"] != "done":
+        assert len(answered) < max_steps, "the session does not end"
+        body = bot.answer(step)
+        response = client.post(f"/api/session/{token}/step/{step['step_id']}", json=body)
+        assert response.status_code == 200, response.text
+        answered.append({"step": step, "body": body})
+        step = response.json()
+    return answered

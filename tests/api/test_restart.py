@@ -1,0 +1,116 @@
+"""Kill the server process mid-condition, start it again: the participant finishes exactly as an
+uninterrupted run with the same seed does."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+from fastapi.testclient import TestClient
+
+from app.api.main import create_app
+from tests.api.conftest import ADMIN, AUTH, make_bot, run_to_end
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Server:
+    """``afs-study serve`` in a child process."""
+
+    def __init__(self, database_url: str, data_dir: Path) -> None:
+        self.port = _free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.env = {**os.environ, "AFS_ADMIN_TOKEN": ADMIN, "AFS_DATA_DIR": str(data_dir)}
+        self.args = [sys.executable, "-m", "app.cli", "serve", "--port", str(self.port),
+                     "--database-url", database_url, "--no-demo"]
+        self.process: subprocess.Popen | None = None
+
+    def start(self) -> None:
+        self.process = subprocess.Popen(self.args, cwd=ROOT, env=self.env,
+                                        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            try:
+                if httpx.get(f"{self.url}/healthz", timeout=1).status_code == 200:
+                    return
+            except httpx.TransportError:
+                time.sleep(0.2)
+        raise RuntimeError(f"server did not start: {self.process.stderr.read().decode()}")
+
+    def kill(self) -> None:
+        self.process.send_signal(signal.SIGKILL)
+        self.process.wait(timeout=10)
+
+
+def _outcome(client, study_id: int) -> dict:
+    def table(name):
+        return client.get(f"/api/studies/{study_id}/export/{name}.csv", headers=AUTH).text
+
+    results = table("condition_results").splitlines()
+    return {"results": results, "responses": table("responses").splitlines()}
+
+
+def test_kill_and_restart_mid_condition_loses_nothing(database_url, tmp_path):
+    server = Server(database_url, tmp_path)
+    server.start()
+    try:
+        with httpx.Client(base_url=server.url, timeout=30) as client:
+            study = client.post("/api/studies", json={"protocol": "kinova_delivery"},
+                                headers=AUTH).json()
+            token = client.post(f"/api/studies/{study['id']}/participants", json={},
+                                headers=AUTH).json()[0]["token"]
+            bot = make_bot("kinova_delivery", seed=11)
+            step = client.get(f"/api/session/{token}/step").json()
+            kills = 0
+            while step["kind"] != "done":
+                body = bot.answer(step)
+                in_condition = step["phase"] == "condition" and step["kind"] == "query"
+                if in_condition and kills < 2 and step.get("query", {}).get("iteration") == 2:
+                    server.kill()  # mid-condition, after acknowledged answers
+                    kills += 1
+                    server.start()
+                response = client.post(f"/api/session/{token}/step/{step['step_id']}",
+                                       json=body)
+                assert response.status_code == 200, response.text
+                step = response.json()
+            assert kills == 2
+            interrupted = _outcome(client, study["id"])
+    finally:
+        server.kill()
+
+    # The same participant (same study seed, first to join) without interruption.
+    fresh = tmp_path / "fresh.db"
+    from app.db.session import run_migrations
+
+    run_migrations(f"sqlite:///{fresh}")
+    app = create_app(f"sqlite:///{fresh}", ADMIN)
+    with TestClient(app) as client:
+        study = client.post("/api/studies", json={"protocol": "kinova_delivery"},
+                            headers=AUTH).json()
+        token = client.post(f"/api/studies/{study['id']}/participants", json={},
+                            headers=AUTH).json()[0]["token"]
+        run_to_end(client, token, make_bot("kinova_delivery", seed=11))
+        uninterrupted = _outcome(client, study["id"])
+    app.state.engine.dispose()
+
+    assert interrupted["results"] == uninterrupted["results"]
+    strip = [line.split(",", 2)[2] for line in interrupted["responses"]]
+    assert strip == [line.split(",", 2)[2] for line in uninterrupted["responses"]]
+
+
+@pytest.fixture(autouse=True)
+def _no_proxy(monkeypatch):
+    monkeypatch.setenv("NO_PROXY", "127.0.0.1,localhost")
