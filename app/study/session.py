@@ -11,7 +11,6 @@ preference model, and the full ``Learner.to_state()`` of each condition.
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import json
 import math
@@ -197,7 +196,7 @@ def answer_step(ctx: SessionContext, state: Mapping[str, Any], step_id: int,
         return Outcome(dict(state), current_step(ctx, state), duplicate=True)
     if step_id != state["step_id"]:
         raise StepConflictError(state["step_id"])
-    new = copy.deepcopy(dict(state))
+    new = _copy_state(state)
     stage = ctx.outline(new["order"])[new["stage"]]
     records = [{"table": "step", "step_id": step_id, "kind": _kind(stage), "phase": stage.phase,
                 "condition": stage.condition, "served_at": new["served_at"], "answered_at": now,
@@ -211,6 +210,18 @@ def answer_step(ctx: SessionContext, state: Mapping[str, Any], step_id: int,
     new["step_id"] = step_id + 1
     new["served_at"] = now
     return Outcome(new, current_step(ctx, new), records)
+
+
+def _copy_state(state: Mapping[str, Any]) -> dict[str, Any]:
+    """A copy the handlers may change: every container they write into is copied, the rest
+    (learner states are replaced whole, never edited) is shared. Much cheaper than deepcopy."""
+    new = dict(state)
+    new["practice_answers"] = {f: list(a) for f, a in state["practice_answers"].items()}
+    new["ratings"] = dict(state["ratings"])
+    new["learners"] = dict(state["learners"])
+    new["batch_answers"] = list(state["batch_answers"])
+    new["results"] = dict(state["results"])
+    return new
 
 
 def _digest(body: Mapping[str, Any]) -> str:
