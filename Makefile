@@ -1,4 +1,4 @@
-# Two commands set everything up on a fresh machine: `make demo` and `make test`.
+# Two commands set everything up on a fresh machine: `make serve` and `make test`.
 VENV ?= .venv
 PYTHON ?= python3
 BIN := $(VENV)/bin
@@ -9,8 +9,11 @@ $(BIN)/.installed: pyproject.toml
 	$(BIN)/pip install --quiet -e '.[dev]'
 	touch $@
 
-.PHONY: install demo test lint
+.PHONY: install serve demo test lint
 install: $(BIN)/.installed
+
+serve: install
+	$(BIN)/afs-study serve
 
 demo: install
 	$(BIN)/afs-study demo
