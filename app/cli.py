@@ -8,6 +8,7 @@ from collections.abc import Sequence
 
 from app.afs import demo
 from app.api import serve
+from app.render import command as render_command
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -15,6 +16,8 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
     demo.add_arguments(commands.add_parser(
         "demo", help="a quick simulated AFS run that prints what the robot learned"))
+    render_command.add_arguments(commands.add_parser(
+        "render", help="pre-render every robot clip a study of a domain can show"))
     serve.add_arguments(commands.add_parser(
         "serve", help="run the study server (SQLite by default, PostgreSQL via --database-url)"))
     return parser
