@@ -70,7 +70,9 @@ class SessionContext:
     protocol: Protocol
     mdp: TabularMDP
     model_cache: ModelCache | None = None
-    clip_url: Any = None  # callable (state, action name) -> URL, or None
+    #: callable (state, action name) -> URL or None (no clip yet); for a rollout it is called
+    #: with (its steps [(state, action, next_state), ...], "rollout").
+    clip_url: Any = None
 
     def __post_init__(self) -> None:
         self._outlines: dict[tuple[str, ...], list[Stage]] = {}

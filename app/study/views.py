@@ -67,6 +67,8 @@ def rollout_view(ctx: SessionContext, policy: np.ndarray, rng: np.random.Generat
         s = int(rng.choice(mdp.next_states[s, a], p=mdp.probs[s, a]))
         actions.append(mdp.action_names[a])
         states.append(s)
+    steps = [(int(s), mdp.action_index(a), int(n))
+             for s, a, n in zip(states, actions, states[1:], strict=False)]
     return {"states": [int(x) for x in states],
             "cells": [mdp.state_info[x]["cell"] for x in states], "actions": actions,
-            "clip": ctx.clip_url(None, "rollout") if ctx.clip_url else None}
+            "clip": ctx.clip_url(steps, "rollout") if ctx.clip_url else None}

@@ -1,0 +1,58 @@
+"""The participant's pages: a landing page at ``/`` and the study page at ``/s/{token}``.
+
+The study page is one HTML shell; its script asks the step API for the current step and draws
+it, so a reload or a reopened tab lands on the same step. What the script needs from the server
+(the token's API address, the picture of the layout, the session names) is in a
+``<script type="application/json">`` block.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from fastapi import APIRouter, Request, status
+from fastapi.responses import HTMLResponse
+from fastapi.templating import Jinja2Templates
+
+import app
+from app.api.deps import RuntimeDep, SessionDep
+from app.db import crud
+from app.study.scene import scene_view
+
+FRONTEND_DIR = Path(app.__file__).resolve().parents[1] / "frontend"
+templates = Jinja2Templates(directory=FRONTEND_DIR / "templates")
+
+router = APIRouter(tags=["pages"], include_in_schema=False)
+
+#: The token is in the address: keep it out of Referer headers and shared caches.
+_PRIVATE = {"Cache-Control": "no-store", "Referrer-Policy": "no-referrer"}
+
+
+@router.get("/", response_class=HTMLResponse)
+def landing(request: Request) -> HTMLResponse:
+    return templates.TemplateResponse(request, "landing.html", {})
+
+
+@router.get("/s/{token}", response_class=HTMLResponse)
+def participant_page(token: str, request: Request, db: SessionDep,
+                     runtime: RuntimeDep) -> HTMLResponse:
+    participant = crud.get_participant(db, token)
+    if participant is None:
+        return templates.TemplateResponse(request, "participant_missing.html", {},
+                                          status_code=status.HTTP_404_NOT_FOUND,
+                                          headers=_PRIVATE)
+    ctx = runtime.context(participant.study)
+    page: dict[str, Any] = {
+        "step_url": f"/api/session/{token}/step",
+        "title": ctx.protocol.title,
+        "scene": scene_view(ctx.mdp),
+        # Participants know the conditions only as numbered sessions, in the order they meet
+        # them (the names the closing questionnaire uses too).
+        "sessions": {name: f"Session {i + 1}"
+                     for i, name in enumerate(participant.condition_order)},
+        "n_sessions": len(participant.condition_order),
+    }
+    return templates.TemplateResponse(request, "participant.html",
+                                      {"title": ctx.protocol.title, "page": page},
+                                      headers=_PRIVATE)

@@ -1,0 +1,258 @@
+// The participant's study page. The server holds the session: this script asks the step API
+// for the current step, draws it with the renderer of its kind, and posts the answer. A reload
+// or a reopened tab therefore lands on the same step. One request at a time: the page is
+// disabled while an answer is in flight (so a double click submits once), and a request that
+// fails leaves the page as it was with a message and a Retry button.
+
+import { renderConsent } from "./participant_consent.js";
+import { renderDone } from "./participant_done.js";
+import { renderInstructions } from "./participant_instructions.js";
+import { renderQuery } from "./participant_query.js";
+import { renderQuestionnaire } from "./participant_questionnaire.js";
+import { renderRollout } from "./participant_rollout.js";
+import { el, keyLabel } from "./participant_util.js";
+
+const RENDERERS = {
+  consent: renderConsent,
+  instructions: renderInstructions,
+  query: renderQuery,
+  questionnaire: renderQuestionnaire,
+  rollout: renderRollout,
+  done: renderDone,
+};
+const TIMEOUT_MS = 30000;
+const SLOW_MS = 700; // say "Saving..." only when an answer takes longer than this
+
+class NetworkError extends Error {}
+
+class StudyPage {
+  constructor(page) {
+    this.page = page;
+    this.stepEl = document.getElementById("step");
+    this.noticeEl = document.getElementById("notice");
+    this.statusEl = document.getElementById("status");
+    this.progressEl = document.getElementById("progress");
+    this.progressText = document.getElementById("progress-text");
+    this.step = null;
+    this.view = null;
+    this.busy = false;
+    this.pending = null; // the request to send again on Retry
+    this.shortcuts = new Map();
+    document.addEventListener("keydown", (event) => this.onKey(event));
+    window.addEventListener("online", () => { if (this.pending && !this.busy) this.retry(); });
+    window.addEventListener("pageshow", (event) => { if (event.persisted) this.load(); });
+  }
+
+  load() {
+    return this.perform({ method: "GET", url: this.page.step_url });
+  }
+
+  // -- requests -------------------------------------------------------------------------------
+
+  async send({ method, url, body }) {
+    const controller = new AbortController();
+    const timer = setTimeout(() => controller.abort(), TIMEOUT_MS);
+    try {
+      const response = await fetch(url, {
+        method,
+        headers: body ? { "Content-Type": "application/json", Accept: "application/json" } :
+          { Accept: "application/json" },
+        body: body ? JSON.stringify(body) : undefined,
+        cache: "no-store",
+        signal: controller.signal,
+      });
+      let data = null;
+      try { data = await response.json(); } catch { data = null; }
+      return { status: response.status, data };
+    } catch (error) {
+      throw new NetworkError(String(error));
+    } finally {
+      clearTimeout(timer);
+    }
+  }
+
+  async perform(request) {
+    if (this.busy) return;
+    this.setBusy(true);
+    this.pending = request;
+    const slow = setTimeout(() => {
+      this.statusEl.textContent = request.body ? "Saving your answer\u2026" : "Loading\u2026";
+    }, SLOW_MS);
+    let result;
+    try {
+      result = await this.send(request);
+    } catch (error) {
+      if (!(error instanceof NetworkError)) throw error;
+      result = null;
+    } finally {
+      clearTimeout(slow);
+      this.statusEl.textContent = "";
+      this.setBusy(false);
+    }
+    if (result === null) {
+      this.showProblem(request.body ?
+        "Your answer could not be sent: the connection to the study server was lost. " +
+        "Nothing is lost: check your internet connection and press Retry." :
+        "The study could not be loaded: the connection to the study server was lost. " +
+        "Check your internet connection and press Retry.", { retry: true });
+      return;
+    }
+    this.handle(result, request);
+  }
+
+  handle({ status, data }, request) {
+    if (status === 200 && data && data.kind) {
+      this.pending = null;
+      this.clearNotice();
+      this.show(data);
+      return;
+    }
+    if (status === 409) {
+      // Another tab (or an earlier click) moved the session on: show where it is now.
+      this.pending = null;
+      this.load().then(() => {
+        this.statusEl.textContent = "This page was out of date; here is your current step.";
+      });
+      return;
+    }
+    if (status === 422 && data && Array.isArray(data.detail)) {
+      this.pending = null;
+      if (this.view && this.view.onInvalid && this.view.onInvalid(data.detail)) return;
+      this.showProblem(`Your answer was not accepted: ${data.detail.map((d) => d.msg)
+        .join("; ")}. Please check it and try again.`);
+      return;
+    }
+    if (status === 403) {
+      this.pending = null;
+      this.showProblem(`${(data && data.detail) || "This session cannot continue."} ` +
+        "Please contact the experimenter.");
+      return;
+    }
+    if (status === 404) {
+      this.pending = null;
+      this.showProblem("This link does not open a study session. Please check that you " +
+        "copied the whole link, or contact the experimenter.");
+      return;
+    }
+    this.showProblem(`The study server had a problem (error ${status}). Your earlier answers ` +
+      "are saved. Please wait a moment and press Retry.", { retry: true });
+  }
+
+  retry() {
+    if (this.pending) this.perform(this.pending);
+  }
+
+  answer(body) {
+    if (this.busy || !this.step) return;
+    const elapsed = Math.max(0, Math.round(performance.now() - this.shownAt));
+    this.perform({ method: "POST", url: `${this.page.step_url}/${this.step.step_id}`,
+      body: { ...body, client_time_ms: elapsed } });
+  }
+
+  setBusy(busy) {
+    this.busy = busy;
+    this.stepEl.disabled = busy; // the step is a <fieldset>: every control in it at once
+    document.getElementById("main").setAttribute("aria-busy", String(busy));
+  }
+
+  // -- messages -------------------------------------------------------------------------------
+
+  showProblem(text, { retry = false } = {}) {
+    const children = [el("p", { text })];
+    if (retry) {
+      children.push(el("button", { type: "button", class: "button", id: "retry",
+        onclick: () => this.retry() }, "Retry"));
+    }
+    this.noticeEl.replaceChildren(...children);
+    this.noticeEl.classList.add("is-visible");
+    if (!this.step) {
+      this.stepEl.replaceChildren(el("p", { class: "loading",
+        text: "Your session has not been loaded yet." }));
+    }
+    const button = this.noticeEl.querySelector("button");
+    if (button) button.focus();
+    this.noticeEl.scrollIntoView({ block: "nearest" });
+  }
+
+  clearNotice() {
+    this.noticeEl.replaceChildren();
+    this.noticeEl.classList.remove("is-visible");
+  }
+
+  // -- drawing a step -------------------------------------------------------------------------
+
+  show(step) {
+    if (this.view && this.view.destroy) this.view.destroy();
+    this.step = step;
+    this.shortcuts.clear();
+    this.updateProgress(step);
+    const render = RENDERERS[step.kind];
+    const container = document.createElement("div");
+    container.className = `step-body kind-${step.kind}`;
+    this.view = render ? render(this.context(step), container) || {} : {};
+    if (!render) container.append(el("p", { text: `This step (${step.kind}) cannot be shown.` }));
+    this.stepEl.replaceChildren(container);
+    this.stepEl.dataset.kind = step.kind;
+    this.stepEl.dataset.stepId = String(step.step_id);
+    if (step.query) this.stepEl.dataset.format = step.query.format;
+    else delete this.stepEl.dataset.format;
+    this.shownAt = performance.now();
+    window.scrollTo(0, 0);
+    const title = container.querySelector(".step-title");
+    if (title) title.focus({ preventScroll: true });
+  }
+
+  updateProgress(step) {
+    const { done, total } = step.progress;
+    const fraction = step.kind === "done" ? 1 : Math.min(1, done / Math.max(1, total));
+    const percent = Math.round(100 * fraction);
+    this.progressEl.value = percent;
+    const text = step.kind === "done" ? "Finished" : `About ${percent}% done`;
+    this.progressEl.setAttribute("aria-valuetext", text);
+    this.progressText.textContent = text;
+  }
+
+  context(step) {
+    const page = this;
+    return {
+      step,
+      scene: this.page.scene,
+      page: this.page,
+      template(id) {
+        return document.getElementById(id).content.cloneNode(true);
+      },
+      submit(body) {
+        page.answer(body);
+      },
+      // A key that presses ``button``; shown on the button and told to assistive technology.
+      shortcut(key, button) {
+        page.shortcuts.set(key, button);
+        button.setAttribute("aria-keyshortcuts", key === " " ? "Space" : key);
+        button.append(el("kbd", { class: "key", "aria-hidden": "true" }, keyLabel(key)));
+      },
+      sessionLabel(condition) {
+        if (!condition) return "Practice";
+        const label = page.page.sessions[condition] || "Session";
+        return `${label} of ${page.page.n_sessions}`;
+      },
+    };
+  }
+
+  onKey(event) {
+    if (event.defaultPrevented || event.altKey || event.ctrlKey || event.metaKey) return;
+    if (this.busy) return;
+    const target = event.target instanceof Element ? event.target : null;
+    if (target && target.closest("input, textarea, select, [contenteditable]")) return;
+    const key = event.key.length === 1 ? event.key.toLowerCase() : event.key;
+    // Enter on a focused button or link already activates it.
+    if (key === "Enter" && target && target.closest("button, a, summary")) return;
+    const button = this.shortcuts.get(key);
+    if (!button || button.disabled || !button.isConnected || button.closest("[hidden]")) return;
+    event.preventDefault();
+    button.click();
+  }
+}
+
+const data = JSON.parse(document.getElementById("page-data").textContent);
+const studyPage = new StudyPage(data);
+studyPage.load();

@@ -1,0 +1,13 @@
+// Consent: the protocol's consent text and one button to agree (closing the page declines).
+
+import { prose, slot } from "./participant_util.js";
+
+export function renderConsent(ctx, container) {
+  const page = ctx.template("tpl-consent");
+  slot(page, "title").textContent = ctx.step.title;
+  slot(page, "text").append(...prose(ctx.step.text));
+  const agree = page.querySelector('[data-action="agree"]');
+  agree.addEventListener("click", () => ctx.submit({ ack: true }));
+  ctx.shortcut("Enter", agree);
+  container.append(page);
+}

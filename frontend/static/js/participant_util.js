@@ -1,0 +1,133 @@
+// Small helpers shared by the participant page's modules: building elements, turning the
+// server's plain text into paragraphs, and describing states and moves in words (captions and
+// what a screen reader reads for a picture or a clip).
+
+export function el(tag, attrs = {}, ...children) {
+  const node = document.createElement(tag);
+  for (const [name, value] of Object.entries(attrs)) {
+    if (value === null || value === undefined || value === false) continue;
+    if (name === "class") node.className = value;
+    else if (name === "text") node.textContent = value;
+    else if (name.startsWith("on")) node.addEventListener(name.slice(2), value);
+    else node.setAttribute(name, value === true ? "" : String(value));
+  }
+  for (const child of children.flat()) {
+    if (child === null || child === undefined || child === false) continue;
+    node.append(child instanceof Node ? child : document.createTextNode(String(child)));
+  }
+  return node;
+}
+
+export function slot(root, name) {
+  return root.querySelector(`[data-slot="${name}"]`);
+}
+
+// Plain text (blank lines between paragraphs, "- " items) as nodes; never parsed as HTML.
+export function prose(text) {
+  const nodes = [];
+  for (const block of String(text || "").split(/\n\s*\n/)) {
+    const lines = block.split("\n").map((l) => l.trim()).filter(Boolean);
+    if (!lines.length) continue;
+    if (lines.every((l) => l.startsWith("- "))) {
+      nodes.push(el("ul", {}, lines.map((l) => el("li", { text: l.slice(2) }))));
+    } else {
+      nodes.push(el("p", { text: lines.join(" ") }));
+    }
+  }
+  return nodes;
+}
+
+export const ARROWS = { up: "\u2191", down: "\u2193", left: "\u2190", right: "\u2192" };
+
+// Keyboard shortcut of each action name (arrows for moves), shown on its button.
+export const ACTION_KEYS = { up: "ArrowUp", down: "ArrowDown", left: "ArrowLeft",
+  right: "ArrowRight", pick: "p", place: "d", wrap: "w" };
+
+export function keyLabel(key) {
+  const names = { ArrowUp: "\u2191", ArrowDown: "\u2193", ArrowLeft: "\u2190",
+    ArrowRight: "\u2192", Enter: "Enter", Escape: "Esc" };
+  return names[key] || key.toUpperCase();
+}
+
+export function actionLabel(scene, name) {
+  const action = scene.actions[name];
+  return action ? action.label : name;
+}
+
+export function actionText(scene, name) {
+  const arrow = ARROWS[name];
+  return arrow ? `${actionLabel(scene, name)} ${arrow}` : actionLabel(scene, name);
+}
+
+// -- describing what a picture shows ----------------------------------------------------------
+
+export function cellAt(scene, x, y) {
+  return scene.cells.find((c) => c.cell[0] === x && c.cell[1] === y) || null;
+}
+
+export function inside(scene, x, y) {
+  if (x < 0 || y < 0 || x >= scene.width || y >= scene.height) return false;
+  const cell = cellAt(scene, x, y);
+  return !(cell && cell.kind === "wall");
+}
+
+function where(x, y) {
+  return `column ${x + 1}, row ${y + 1}`;
+}
+
+function contents(scene, x, y) {
+  const cell = cellAt(scene, x, y);
+  if (!cell || cell.kind === "wall") return null;
+  return cell.fragile && scene.domain === "delivery" ? `${cell.label} (fragile)` : cell.label;
+}
+
+function objectLabel(scene, name) {
+  const object = scene.objects.find((o) => o.name === name);
+  return object ? object.label : name;
+}
+
+// What the robot holds in a state: the step API's ``carrying`` (delivery, push).
+export function carriedBy(state) {
+  if (state.carrying !== undefined) return state.carrying;
+  return state.box ? "box" : null;
+}
+
+export function describeState(scene, state) {
+  const [x, y] = state.cell;
+  const robot = scene.domain === "delivery" ? "The arm" : "The robot";
+  const here = contents(scene, x, y);
+  const carrying = carriedBy(state);
+  const hold = carrying ? `, holding the ${objectLabel(scene, carrying)}` : "";
+  return `${robot} is at ${where(x, y)}${here ? ` (on the ${here})` : ""}${hold}.`;
+}
+
+export function moveTarget(scene, state, action) {
+  const move = scene.actions[action];
+  if (!move || move.dx === undefined) return null;
+  const [x, y] = state.cell;
+  const tx = x + move.dx;
+  const ty = y + move.dy;
+  return inside(scene, tx, ty) ? [tx, ty] : [x, y];
+}
+
+export function describeMove(scene, state, action) {
+  const robot = scene.domain === "delivery" ? "the arm" : "the robot";
+  const target = moveTarget(scene, state, action);
+  const carrying = carriedBy(state);
+  if (target) {
+    const direction = actionLabel(scene, action).toLowerCase();
+    if (target[0] === state.cell[0] && target[1] === state.cell[1]) {
+      return `Then ${robot} tries to move ${direction}, but it is at the edge and stays where ` +
+        "it is.";
+    }
+    const what = contents(scene, target[0], target[1]);
+    const load = carrying ? ` carrying the ${objectLabel(scene, carrying)}` : "";
+    return `Then ${robot} moves ${direction}${load} to ${where(...target)}` +
+      (what ? `, into the cell with the ${what}.` : ", an empty cell.");
+  }
+  if (action === "pick") return `Then ${robot} picks up the object in its cell.`;
+  if (action === "place" && carrying) {
+    return `Then ${robot} puts down the ${objectLabel(scene, carrying)}.`;
+  }
+  return `Then ${robot} does: ${actionLabel(scene, action).toLowerCase()}.`;
+}

@@ -1,0 +1,94 @@
+"""Robot clips: served from the cache with cache headers, addresses only for cached clips."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app.api.main import create_app
+from app.db.models import Study
+from app.render import ClipRequest, policy_rollout, reference_policies
+from app.study.protocol import load_protocol
+from tests.api.conftest import ADMIN, make_bot, new_participant
+
+
+@pytest.fixture
+def clip_client(database_url, tmp_path) -> Iterator[TestClient]:
+    app = create_app(database_url, ADMIN, clip_dir=tmp_path / "clips")
+    with TestClient(app) as client:
+        yield client
+    app.state.clip_cache.close()
+    app.state.engine.dispose()
+
+
+def _first_query(client, token: str, protocol: str) -> dict:
+    bot = make_bot(protocol)
+    step = client.get(f"/api/session/{token}/step").json()
+    while step["kind"] != "query":
+        step = client.post(f"/api/session/{token}/step/{step['step_id']}",
+                           json=bot.answer(step)).json()
+    return step
+
+
+def test_query_carries_the_address_of_cached_clips_only(clip_client):
+    client = clip_client
+    p = new_participant(client, "vase_pilot")
+    step = _first_query(client, p["token"], "vase_pilot")
+    query = step["query"]
+    assert set(query["clips"].values()) == {None}  # nothing rendered yet: the page draws
+    mdp = load_protocol("vase_pilot").domain.load()
+    cache = client.app.state.clip_cache
+    cache.clip(mdp, ClipRequest.move(mdp, query["state"]["id"], query["action"]))
+    clips = client.get(f"/api/session/{p['token']}/step").json()["query"]["clips"]
+    url = f"/clips/{p['study']['id']}/{query['state']['id']}/{query['action']}.gif"
+    assert clips[query["action"]] == url
+    assert [a for a, u in clips.items() if u] == [query["action"]]
+
+    response = client.get(url)
+    assert response.status_code == 200
+    assert response.headers["content-type"] == "image/gif"
+    assert response.headers["cache-control"] == "public, max-age=86400"
+    assert response.content[:6] == b"GIF89a"
+    again = client.get(url, headers={"If-None-Match": response.headers["etag"]})
+    assert again.status_code == 304
+    assert cache.renders == 1  # served from the cache, not rendered again
+
+
+def test_a_clip_missing_from_the_cache_is_rendered_on_request(clip_client):
+    client = clip_client
+    p = new_participant(client, "vase_pilot")
+    cache = client.app.state.clip_cache
+    response = client.get(f"/clips/{p['study']['id']}/8/right.gif")
+    assert response.status_code == 200
+    assert cache.renders == 1
+    assert client.get(f"/clips/{p['study']['id']}/8/right.gif").content == response.content
+    assert cache.renders == 1
+
+
+@pytest.mark.parametrize("path", ["/clips/999/8/right.gif", "/clips/{study}/8/fly.gif",
+                                  "/clips/{study}/100000/up.gif",
+                                  "/clips/{study}/rollout/8.3.9-1.2.gif"])
+def test_unknown_clips_are_404(clip_client, path):
+    p = new_participant(clip_client, "vase_pilot")
+    assert clip_client.get(path.format(study=p["study"]["id"])).status_code == 404
+
+
+def test_rollout_clip_once_its_moves_are_cached(clip_client):
+    client = clip_client
+    p = new_participant(client, "vase_pilot")
+    with client.app.state.session_factory() as db:
+        url_of = client.app.state.runtime.clip_url(db.get(Study, p["study"]["id"]))
+    mdp = load_protocol("vase_pilot").domain.load()
+    steps = policy_rollout(mdp, reference_policies(mdp)["oracle"])
+    assert url_of(steps, "rollout") is None  # its moves are not rendered yet
+    cache = client.app.state.clip_cache
+    for step in steps:
+        cache.clip(mdp, ClipRequest((step,)))
+    url = url_of(steps, "rollout")
+    assert url == (f"/clips/{p['study']['id']}/rollout/"
+                   + "-".join(f"{s}.{a}.{n}" for s, a, n in steps) + ".gif")
+    response = client.get(url)
+    assert response.status_code == 200
+    assert response.content[:6] == b"GIF89a"
