@@ -7,6 +7,7 @@ import sys
 from collections.abc import Sequence
 
 from app.afs import demo
+from app.analysis import analyze_command, export_command
 from app.api import serve
 from app.render import command as render_command
 
@@ -20,6 +21,10 @@ def build_parser() -> argparse.ArgumentParser:
         "render", help="pre-render every robot clip a study of a domain can show"))
     serve.add_arguments(commands.add_parser(
         "serve", help="run the study server (SQLite by default, PostgreSQL via --database-url)"))
+    export_command.add_arguments(commands.add_parser(
+        "export", help="write a study's exports (long, wide, per query, ...) and codebook"))
+    analyze_command.add_arguments(commands.add_parser(
+        "analyze", help="the paper's analysis of a study or an exported CSV: report, box plots"))
     return parser
 
 

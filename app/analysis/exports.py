@@ -1,7 +1,22 @@
-"""CSV exports of a study, one row per observation.
+"""The exports of a study: CSV tables, one row per observation, and their codebook.
 
-Participants appear by their numeric id (and label), never by their token: the token is a
-credential, not data.
+Participants appear by their numeric id (and label), never by their token or external ID: the
+token is a credential and the external ID links to a recruitment platform; neither is data.
+
+Tables (:data:`EXPORT_NAMES`; every column is described in :mod:`app.analysis.codebook`):
+
+=================  ============================================================================
+participants       one row per participant: status, condition order, time on task
+questionnaires     the long (tidy) table: one row per answered item, with the measure it scores
+scores             one row per participant x measure x condition (or format): the analysis input
+wide               one row per participant, a column per condition x measure (SPSS, JASP)
+responses          the per-query log: every query answered or skipped, with its response time
+steps              every step served and answered (server clock, client timing)
+iterations         every learner iteration: format chosen, critical states, V_f, utilities
+preference_models  the participant's feedback preference model (psi, C) and RI's beta per format
+condition_results  per condition the learned policy on the true NSEs: penalty, mild/severe NSEs
+codebook           every column of every table and every code (also as codebook.md)
+=================  ============================================================================
 """
 
 from __future__ import annotations
@@ -10,105 +25,243 @@ import csv
 import io
 import json
 from collections.abc import Callable
+from datetime import UTC, datetime
+from functools import cached_property
+from pathlib import Path
 from typing import Any
 
+import pandas as pd
 from sqlalchemy.orm import Session
 
+from app.analysis import codebook as cb
+from app.analysis.measures import (
+    closing_aspect,
+    condition_result_scores,
+    item_measure,
+    score_answers,
+)
+from app.analysis.wide import wide_table
 from app.db import crud
 from app.db.models import (
     ConditionResult,
     Iteration,
+    Participant,
     PreferenceEstimate,
     QuestionnaireAnswer,
     Response,
     StepLog,
+    Study,
 )
+from app.study.protocol import Protocol, protocol_from_dict
+
+EXPORT_NAMES = ("participants", "questionnaires", "scores", "wide", "responses", "steps",
+                "iterations", "preference_models", "condition_results", "codebook")
+#: The tables that are one database table each (kept for callers of the first version).
+EXPORT_TABLES = ("questionnaires", "responses", "preference_models", "steps", "iterations",
+                 "condition_results")
 
 
-def _base(row: Any, participant: Any) -> dict[str, Any]:
-    return {"participant": participant.id, "label": participant.label,
-            "phase": row.phase, "condition": row.condition, "order_position": row.order_position}
+class StudyExport:
+    """Every export table of one study, each built once on first use (pandas DataFrames)."""
 
+    def __init__(self, session: Session, study: Study) -> None:
+        self.session = session
+        self.study = study
 
-def _questionnaire(row: QuestionnaireAnswer, p: Any) -> dict[str, Any]:
-    return {**_base(row, p), "format": row.format, "timing": row.timing,
-            "questionnaire": row.questionnaire, "instrument": row.instrument,
-            "item": row.item, "value": row.value, "step_id": row.step_id}
+    @cached_property
+    def protocol(self) -> Protocol:
+        return protocol_from_dict(self.study.protocol, source=self.study.protocol_name)
 
+    def table(self, name: str) -> pd.DataFrame:
+        """The export ``name`` (one of :data:`EXPORT_NAMES`)."""
+        if name not in EXPORT_NAMES:
+            raise KeyError(f"unknown export {name!r}; expected one of {list(EXPORT_NAMES)}")
+        return getattr(self, name)
 
-def _response(row: Response, p: Any) -> dict[str, Any]:
-    return {**_base(row, p), "step_id": row.step_id, "iteration": row.iteration,
-            "format": row.format, "state": row.state, "x": row.cell[0], "y": row.cell[1],
-            "robot_action": row.action, "options": " ".join(row.options),
-            "skipped": row.skipped, "answer": json.dumps(row.answer) if row.answer else "",
-            "labels": json.dumps(row.labels)}
+    # -- one database table each ----------------------------------------------------------
+    def _records(self, model: type) -> list[tuple[Any, Participant]]:
+        return [tuple(r) for r in crud.rows(self.session, model, self.study.id)]
 
+    @cached_property
+    def _steps(self) -> list[tuple[StepLog, Participant]]:
+        return self._records(StepLog)
 
-def _preference(row: PreferenceEstimate, p: Any) -> dict[str, Any]:
-    return {"participant": p.id, "label": p.label, "format": row.format, "psi": row.psi,
-            "cost": row.cost, "beta": row.beta, "source": row.source}
+    @cached_property
+    def participants(self) -> pd.DataFrame:
+        timing: dict[int, list[str]] = {}
+        for row, p in self._steps:
+            timing.setdefault(p.id, []).append(row.answered_at)
+        rows = []
+        for p in sorted(self.study.participants, key=lambda p: p.id):
+            answered = sorted(timing.get(p.id, []))
+            rows.append({"participant": p.id, "label": p.label, "status": p.status,
+                         "order_index": p.order_index,
+                         "condition_order": ">".join(p.condition_order),
+                         "created_at": _iso(p.created_at),
+                         "last_activity_at": _iso(p.last_activity_at),
+                         "steps_answered": len(answered),
+                         "time_on_task_s": seconds_between(answered[0], answered[-1]) if answered
+                         else None,
+                         "completed": p.status == "completed"})
+        return _frame("participants", rows)
 
+    @cached_property
+    def questionnaires(self) -> pd.DataFrame:
+        conditions = self.protocol.condition_names
+        rows = []
+        for row, p in self._records(QuestionnaireAnswer):
+            condition, position = row.condition, row.order_position
+            if row.instrument == "closing" and (aspect := closing_aspect(row.item, conditions)):
+                # A closing item about one condition carries that condition (and its position).
+                condition = aspect[0]
+                order = list(p.condition_order)
+                position = order.index(condition) if condition in order else None
+            rows.append({**_base(row, p), "condition": condition, "order_position": position,
+                         "format": row.format, "timing": row.timing,
+                         "questionnaire": row.questionnaire, "instrument": row.instrument,
+                         "item": row.item, "measure": item_measure(row.instrument, row.item),
+                         "value": row.value, "step_id": row.step_id})
+        return _frame("questionnaires", rows)
 
-def _step(row: StepLog, p: Any) -> dict[str, Any]:
-    return {**_base(row, p), "step_id": row.step_id, "kind": row.kind,
-            "served_at": row.served_at, "answered_at": row.answered_at,
-            "client_time_ms": row.client_time_ms}
+    @cached_property
+    def responses(self) -> pd.DataFrame:
+        steps = {(p.id, row.step_id): row for row, p in self._steps}
+        rows = []
+        for row, p in self._records(Response):
+            step = steps.get((p.id, row.step_id))
+            rows.append({**_base(row, p), "step_id": row.step_id, "iteration": row.iteration,
+                         "format": row.format, "state": row.state, "x": row.cell[0],
+                         "y": row.cell[1], "robot_action": row.action,
+                         "options": " ".join(row.options), "skipped": row.skipped,
+                         "answer": json.dumps(row.answer) if row.answer else "",
+                         "labels": json.dumps(row.labels),
+                         "served_at": step.served_at if step else None,
+                         "answered_at": step.answered_at if step else None,
+                         "response_time_s": seconds_between(step.served_at, step.answered_at)
+                         if step else None,
+                         "client_time_ms": step.client_time_ms if step else None})
+        return _frame("responses", rows)
 
+    @cached_property
+    def steps(self) -> pd.DataFrame:
+        rows = [{**_base(row, p), "step_id": row.step_id, "kind": row.kind,
+                 "served_at": row.served_at, "answered_at": row.answered_at,
+                 "duration_s": seconds_between(row.served_at, row.answered_at),
+                 "client_time_ms": row.client_time_ms} for row, p in self._steps]
+        return _frame("steps", rows)
 
-def _iteration(row: Iteration, p: Any) -> dict[str, Any]:
-    detail = row.detail
-    return {**_base(row, p), "t": row.t, "format": row.format, "received": row.received,
-            "budget": row.budget, "n_states": len(detail.get("states", [])),
-            "kl_omega": detail.get("kl_omega"), "values": json.dumps(detail.get("values")),
-            "utilities": json.dumps(detail.get("utilities"))}
+    @cached_property
+    def iterations(self) -> pd.DataFrame:
+        rows = []
+        for row, p in self._records(Iteration):
+            detail = row.detail
+            rows.append({**_base(row, p), "t": row.t, "format": row.format,
+                         "received": row.received, "budget": row.budget,
+                         "n_states": len(detail.get("states", [])),
+                         "states": " ".join(str(s) for s in detail.get("states", [])),
+                         "kl_omega": detail.get("kl_omega"),
+                         "values": json.dumps(detail.get("values")),
+                         "utilities": json.dumps(detail.get("utilities"))})
+        return _frame("iterations", rows)
 
+    @cached_property
+    def preference_models(self) -> pd.DataFrame:
+        rows = [{"participant": p.id, "label": p.label, "format": row.format, "psi": row.psi,
+                 "cost": row.cost, "beta": row.beta, "source": row.source}
+                for row, p in self._records(PreferenceEstimate)]
+        return _frame("preference_models", rows)
 
-def _condition_result(row: ConditionResult, p: Any) -> dict[str, Any]:
-    return {**_base(row, p), "strategy": row.strategy, "nse_penalty": row.mean_penalty,
-            "mild_nse": row.mean_mild, "severe_nse": row.mean_severe, "task_cost": row.mean_cost,
-            "budget_used": row.budget_used, "iterations": row.iterations,
-            "queries": row.queries}
+    @cached_property
+    def condition_results(self) -> pd.DataFrame:
+        rows = [{**_base(row, p), "strategy": row.strategy, "nse_penalty": row.mean_penalty,
+                 "mild_nse": row.mean_mild, "severe_nse": row.mean_severe,
+                 "task_cost": row.mean_cost, "budget_used": row.budget_used,
+                 "iterations": row.iterations, "queries": row.queries}
+                for row, p in self._records(ConditionResult)]
+        return _frame("condition_results", rows)
 
+    # -- derived ----------------------------------------------------------------------------
+    @cached_property
+    def scores(self) -> pd.DataFrame:
+        frames = [score_answers(self.questionnaires, self.protocol.tlx.scale),
+                  condition_result_scores(self.condition_results)]
+        frames = [f for f in frames if not f.empty]
+        if not frames:
+            return _frame("scores", [])
+        return pd.concat(frames, ignore_index=True)[cb.columns("scores")]
 
-#: table name -> (model, row function); the header of each CSV comes from ``export_columns``.
-EXPORT_TABLES: dict[str, tuple[type, Callable[[Any, Any], dict[str, Any]]]] = {
-    "questionnaires": (QuestionnaireAnswer, _questionnaire),
-    "responses": (Response, _response),
-    "preference_models": (PreferenceEstimate, _preference),
-    "steps": (StepLog, _step),
-    "iterations": (Iteration, _iteration),
-    "condition_results": (ConditionResult, _condition_result),
-}
+    @cached_property
+    def wide(self) -> pd.DataFrame:
+        return wide_table(self.protocol, self.participants, self.questionnaires, self.scores,
+                          self.condition_results, self.preference_models, self.responses)
 
+    @cached_property
+    def codebook(self) -> pd.DataFrame:
+        return pd.DataFrame(cb.codebook_rows(self.protocol), columns=list(cb.CODEBOOK_COLUMNS))
 
-def export_rows(session: Session, study_id: int, table: str) -> list[dict[str, Any]]:
-    model, to_row = EXPORT_TABLES[table]
-    return [to_row(row, participant) for row, participant in crud.rows(session, model, study_id)]
+    def codebook_markdown(self) -> str:
+        return cb.codebook_markdown(self.protocol, title=f"Codebook: study {self.study.id} "
+                                                         f"({self.study.protocol_name})")
 
+    # -- writing ----------------------------------------------------------------------------
+    def csv(self, name: str) -> str:
+        return to_csv(self.table(name))
 
-def export_columns(table: str) -> list[str]:
-    """The columns of a table's CSV (also when it has no rows yet)."""
-    model, to_row = EXPORT_TABLES[table]
-    blank = _Blank()
-    return list(to_row(blank, blank))
-
-
-class _Blank:
-    """Stands in for a row and a participant to read the column names off a row function."""
-
-    cell = (None, None)
-    options: tuple = ()
-    answer = None
-    labels = None
-    detail: dict = {}
-
-    def __getattr__(self, name: str) -> None:
-        return None
+    def write(self, out_dir: str | Path) -> list[Path]:
+        """Every table as ``<name>.csv`` and the codebook also as ``codebook.md``."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        written = []
+        for name in EXPORT_NAMES:
+            path = out / f"{name}.csv"
+            path.write_text(self.csv(name), encoding="utf-8")
+            written.append(path)
+        path = out / "codebook.md"
+        path.write_text(self.codebook_markdown(), encoding="utf-8")
+        written.append(path)
+        return written
 
 
 def export_csv(session: Session, study_id: int, table: str) -> str:
+    """The CSV text of one export of study ``study_id``."""
+    study = crud.get_study(session, study_id)
+    if study is None:
+        raise KeyError(f"no study with id {study_id}")
+    return StudyExport(session, study).csv(table)
+
+
+def to_csv(frame: pd.DataFrame) -> str:
     out = io.StringIO()
-    writer = csv.DictWriter(out, fieldnames=export_columns(table))
-    writer.writeheader()
-    writer.writerows(export_rows(session, study_id, table))
+    frame.to_csv(out, index=False, quoting=csv.QUOTE_MINIMAL, lineterminator="\n")
     return out.getvalue()
+
+
+def _base(row: Any, participant: Participant) -> dict[str, Any]:
+    # Iterations and condition results are recorded in conditions only (their phase is unset).
+    phase = row.phase or ("condition" if row.condition else None)
+    return {"participant": participant.id, "label": participant.label, "phase": phase,
+            "condition": row.condition, "order_position": row.order_position}
+
+
+def _iso(moment: datetime) -> str:
+    """ISO 8601 in UTC (SQLite hands back naive datetimes; they were stored in UTC)."""
+    return (moment if moment.tzinfo else moment.replace(tzinfo=UTC)).isoformat()
+
+
+def _frame(name: str, rows: list[dict[str, Any]]) -> pd.DataFrame:
+    """A table with the codebook's columns, in its order, also when it has no rows."""
+    columns = cb.columns(name)
+    frame = pd.DataFrame(rows, columns=columns)
+    for column, kind in cb.column_types(name).items():
+        if kind == "integer":  # nullable ints stay ints (pandas would make them floats)
+            frame[column] = frame[column].astype("Int64")
+    return frame
+
+
+_parse: Callable[[str], datetime] = datetime.fromisoformat
+
+
+def seconds_between(start: str | None, end: str | None) -> float | None:
+    if not start or not end:
+        return None
+    return round((_parse(end) - _parse(start)).total_seconds(), 3)

@@ -25,16 +25,44 @@ def get_runtime(request: Request) -> Runtime:
 _bearer = HTTPBearer(auto_error=False)
 
 
+#: The console's cookie (the admin token, HttpOnly, SameSite=Lax) and the header its scripts
+#: send with every request that changes something: a cross-site form cannot set a header, so a
+#: cookie-authenticated POST/PATCH/DELETE without it is refused (defence against CSRF on top of
+#: SameSite).
+ADMIN_COOKIE = "afs_admin"
+CONSOLE_HEADER = "X-Requested-With"
+CONSOLE_HEADER_VALUE = "afs-console"
+_SAFE_METHODS = ("GET", "HEAD", "OPTIONS")
+
+
+def admin_token_valid(request: Request, token: str | None) -> bool:
+    return bool(token) and secrets.compare_digest(str(token).encode(),
+                                                  request.app.state.admin_token.encode())
+
+
 def require_admin(
         request: Request,
         credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]) -> None:
     """Experimenter routes: ``Authorization: Bearer <AFS_ADMIN_TOKEN>`` (or the console cookie)."""
-    token = credentials.credentials if credentials else request.cookies.get("afs_admin")
+    token = credentials.credentials if credentials else request.cookies.get(ADMIN_COOKIE)
     if not token:
         raise HTTPException(status.HTTP_401_UNAUTHORIZED, "the admin token is required",
                             headers={"WWW-Authenticate": "Bearer"})
-    if not secrets.compare_digest(token, request.app.state.admin_token):
+    if not admin_token_valid(request, token):
         raise HTTPException(status.HTTP_403_FORBIDDEN, "the admin token is not valid")
+    if (credentials is None and request.method not in _SAFE_METHODS
+            and request.headers.get(CONSOLE_HEADER) != CONSOLE_HEADER_VALUE):
+        raise HTTPException(status.HTTP_403_FORBIDDEN,
+                            f"a console request that changes data needs the header "
+                            f"{CONSOLE_HEADER}: {CONSOLE_HEADER_VALUE}")
+
+
+def is_admin(request: Request) -> bool:
+    """For the console's HTML pages: does the request carry the admin token (header or cookie)?"""
+    header = request.headers.get("Authorization", "")
+    scheme, _, value = header.partition(" ")
+    token = value if scheme.lower() == "bearer" and value else request.cookies.get(ADMIN_COOKIE)
+    return admin_token_valid(request, token)
 
 
 SessionDep = Annotated[Session, Depends(get_db)]

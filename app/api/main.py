@@ -7,7 +7,7 @@ from pathlib import Path
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 
-from app.api.routes import clips, join, pages, session, studies
+from app.api.routes import admin, clips, console, join, pages, session, studies
 from app.api.service import Runtime
 from app.config import get_settings
 from app.db.session import make_engine, session_factory
@@ -34,6 +34,9 @@ def create_app(database_url: str, admin_token: str,
     app.state.clip_cache = ClipCache(clip_dir or get_settings().data_dir / "clips")
     app.state.runtime.clip_url = clips.clip_url_factory(app.state.clip_cache)
     app.include_router(clips.router)
+    app.include_router(admin.router)
+    app.include_router(console.router)
+    console.mount_static(app)
 
     @app.get("/healthz", include_in_schema=False)
     def health() -> dict[str, str]:

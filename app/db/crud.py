@@ -16,6 +16,7 @@ from app.db.models import (
     Participant,
     QuestionnaireAnswer,
     Response,
+    StepLog,
     Study,
 )
 
@@ -147,3 +148,25 @@ def rows(session: Session, model: type, study_id: int) -> list[Any]:
     query = (select(model, Participant).join(Participant, model.participant_id == Participant.id)
              .where(Participant.study_id == study_id).order_by(Participant.id, model.id))
     return list(session.execute(query))
+
+
+def get_study_participant(session: Session, study_id: int,
+                          participant_id: int) -> Participant | None:
+    """Participant ``participant_id`` if it belongs to study ``study_id``."""
+    participant = session.get(Participant, participant_id)
+    return participant if participant is not None and participant.study_id == study_id else None
+
+
+def step_summary(session: Session, study_id: int) -> dict[int, tuple[str, str, int]]:
+    """Per participant of a study: first and last answer (ISO strings) and steps answered."""
+    query = (select(StepLog.participant_id, func.min(StepLog.answered_at),
+                    func.max(StepLog.answered_at), func.count())
+             .join(Participant, StepLog.participant_id == Participant.id)
+             .where(Participant.study_id == study_id).group_by(StepLog.participant_id))
+    return {pid: (first, last, n) for pid, first, last, n in session.execute(query)}
+
+
+def participant_rows(session: Session, model: type, participant_id: int) -> list[Any]:
+    """All rows of a per-participant table for one participant, in the order written."""
+    return list(session.scalars(select(model).where(model.participant_id == participant_id)
+                                .order_by(model.id)))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -50,12 +50,13 @@ def new_participant(client: TestClient, protocol: str = "kinova_delivery") -> di
     return {"study": study.json(), **created.json()[0]}
 
 
-def run_to_end(client: TestClient, token: str, bot: ParticipantBot,
-               max_steps: int = 2000) -> list[dict[str, Any]]:
-    """Drive a session to its done step; returns every (step, body) answered."""
+def run_to_end(client: TestClient, token: str, bot: ParticipantBot, max_steps: int = 2000,
+               until: Callable[[dict[str, Any]], bool] | None = None) -> list[dict[str, Any]]:
+    """Drive a session to its done step (or to the first step ``until`` accepts); returns
+    every (step, body) answered."""
     step = client.get(f"/api/session/{token}/step").json()
     answered = []
-    while step["kind"] != "done":
+    while step["kind"] != "done" and not (until and until(step)):
         assert len(answered) < max_steps, "the session does not end"
         body = bot.answer(step)
         response = client.post(f"/api/session/{token}/step/{step['step_id']}", json=body)

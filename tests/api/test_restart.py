@@ -3,6 +3,8 @@ uninterrupted run with the same seed does."""
 
 from __future__ import annotations
 
+import csv
+import io
 import os
 import signal
 import socket
@@ -60,7 +62,12 @@ def _outcome(client, study_id: int) -> dict:
         return client.get(f"/api/studies/{study_id}/export/{name}.csv", headers=AUTH).text
 
     results = table("condition_results").splitlines()
-    return {"results": results, "responses": table("responses").splitlines()}
+    # What was answered, without who (participant, label) and when (the server's clock).
+    clock = {"participant", "label", "served_at", "answered_at", "response_time_s",
+             "client_time_ms"}
+    responses = [{k: v for k, v in row.items() if k not in clock}
+                 for row in csv.DictReader(io.StringIO(table("responses")))]
+    return {"results": results, "responses": responses}
 
 
 def test_kill_and_restart_mid_condition_loses_nothing(database_url, tmp_path):
@@ -107,8 +114,7 @@ def test_kill_and_restart_mid_condition_loses_nothing(database_url, tmp_path):
     app.state.engine.dispose()
 
     assert interrupted["results"] == uninterrupted["results"]
-    strip = [line.split(",", 2)[2] for line in interrupted["responses"]]
-    assert strip == [line.split(",", 2)[2] for line in uninterrupted["responses"]]
+    assert interrupted["responses"] == uninterrupted["responses"]
 
 
 @pytest.fixture(autouse=True)

@@ -7,7 +7,7 @@ from typing import Any
 from fastapi import APIRouter, HTTPException, status
 from fastapi.responses import Response
 
-from app.analysis.exports import EXPORT_TABLES, export_csv
+from app.analysis.exports import EXPORT_NAMES, export_csv
 from app.api import service
 from app.api.deps import CurrentAdmin, RuntimeDep, SessionDep
 from app.api.schemas import ParticipantPublic, ParticipantsCreate, StudyCreate, StudyPublic
@@ -57,9 +57,9 @@ def add_participants(study_id: int, db: SessionDep, runtime: RuntimeDep,
 
 @router.get("/{study_id}/export/{table}.csv")
 def export(study_id: int, table: str, db: SessionDep) -> Response:
-    if table not in EXPORT_TABLES:
+    if table not in EXPORT_NAMES:
         raise HTTPException(status.HTTP_404_NOT_FOUND,
-                            f"unknown table {table!r}; expected one of {sorted(EXPORT_TABLES)}")
+                            f"unknown table {table!r}; expected one of {list(EXPORT_NAMES)}")
     text = export_csv(db, _study(db, study_id).id, table)
     return Response(text, media_type="text/csv",
                     headers={"Content-Disposition":

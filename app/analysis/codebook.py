@@ -1,0 +1,288 @@
+"""The codebook: every column of every export and every code, for one study's protocol.
+
+The column lists here are the single source of each table's header (``exports._frame``), so a
+column cannot be exported without being documented. ``codebook.csv`` has one row per column
+(``code`` empty) followed by one row per code of that column; ``codebook.md`` is the same for
+people, plus the questionnaire items with their wording and scales.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+from app.afs.formats import get_format
+from app.afs.labels import LABEL_NAMES, PENALTY
+from app.afs.strategies import STRATEGY_NAMES
+from app.analysis.measures import MEASURES, item_measure
+from app.analysis.wide import wide_columns
+from app.study.protocol import Protocol
+from app.study.questionnaires import INSTRUMENT_SOURCES, get_questionnaire
+
+CODEBOOK_COLUMNS = ("table", "column", "type", "code", "description")
+
+_P = ("participant", "integer", "participant id (numeric; the same in every table)")
+_LABEL = ("label", "string", "the experimenter's label for the participant (e.g. a Prolific "
+                             "or room ID); empty if none")
+_PHASE = ("phase", "string", "part of the session: training, condition or closing")
+_COND = ("condition", "string", "the learning condition (protocol name); empty in training")
+_POS = ("order_position", "integer", "0-based position of the condition in the participant's "
+                                     "condition order; empty in training")
+_BASE = (_P, _LABEL, _PHASE, _COND, _POS)
+_STEP = ("step_id", "integer", "number of the step in the participant's session (1 = consent)")
+
+#: table -> ((column, type, description), ...); ``wide`` is per protocol (``wide.py``).
+TABLES: dict[str, tuple[tuple[str, str, str], ...]] = {
+    "participants": (
+        _P, _LABEL,
+        ("status", "string", "active, paused, withdrawn or completed"),
+        ("order_index", "integer", "0-based index of the participant's condition order among "
+                                   "the orders of the counterbalancing scheme"),
+        ("condition_order", "string", "the participant's conditions in the order met, "
+                                      "separated by '>'"),
+        ("created_at", "datetime", "when the participant's link was created (ISO 8601, UTC)"),
+        ("last_activity_at", "datetime", "the last answer (or creation) (ISO 8601, UTC)"),
+        ("steps_answered", "integer", "steps answered so far"),
+        ("time_on_task_s", "number", "seconds from the first answer (consent) to the last one"),
+        ("completed", "boolean", "the participant reached the end of the session"),
+    ),
+    "questionnaires": (
+        *_BASE[:3],
+        ("condition", "string", "the condition the item was asked about: the running condition, "
+                                "or for a closing item '<condition>_<aspect>' the condition it "
+                                "rates; empty otherwise"),
+        ("order_position", "integer", "0-based position of that condition in the participant's "
+                                      "condition order; empty in training"),
+        ("format", "string", "training: the feedback format the questionnaire asked about"),
+        ("timing", "string", "before or after the condition (for questionnaires asked around a "
+                             "condition); empty otherwise"),
+        ("questionnaire", "string", "the questionnaire id of the protocol"),
+        ("instrument", "string", "the instrument (see the codes)"),
+        ("item", "string", "the item id within the instrument (see the items)"),
+        ("measure", "string", "the measure the item scores (see the codes); the mean of a "
+                              "measure's items is its score (raw TLX, RoSAS factors)"),
+        ("value", "number", "the answer on the item's scale"),
+        _STEP,
+    ),
+    "scores": (
+        *_BASE,
+        ("format", "string", "training: the feedback format the score is about"),
+        ("timing", "string", "before or after the condition; empty otherwise"),
+        ("instrument", "string", "the instrument, or condition_result for the H1 measures"),
+        ("measure", "string", "the measure (see the codes)"),
+        ("value", "number", "the score"),
+    ),
+    "responses": (
+        *_BASE, _STEP,
+        ("iteration", "integer", "the learner's iteration t (Alg. 2) the query belongs to; "
+                                 "empty for practice queries"),
+        ("format", "string", "the feedback format of the query"),
+        ("state", "integer", "the queried state (index into the domain's states)"),
+        ("x", "integer", "grid column of the state's cell"),
+        ("y", "integer", "grid row of the state's cell (0 = far edge)"),
+        ("robot_action", "string", "the robot's action shown (formats that show one)"),
+        ("options", "string", "the actions offered, separated by spaces"),
+        ("skipped", "boolean", "the participant declined to answer (no feedback)"),
+        ("answer", "json", "the answer as posted (JSON); empty when skipped"),
+        ("labels", "json", "the NSE labels the answer implies: [[state, action, label code]]"),
+        ("served_at", "datetime", "when the query was shown (server clock, ISO 8601)"),
+        ("answered_at", "datetime", "when the answer arrived (server clock, ISO 8601)"),
+        ("response_time_s", "number", "answered_at - served_at in seconds"),
+        ("client_time_ms", "number", "the browser's own measure of the time on the step (ms), "
+                                     "if it sent one"),
+    ),
+    "steps": (
+        *_BASE, _STEP,
+        ("kind", "string", "what the step was (see the codes)"),
+        ("served_at", "datetime", "when the step was served (server clock, ISO 8601)"),
+        ("answered_at", "datetime", "when it was answered (server clock, ISO 8601)"),
+        ("duration_s", "number", "answered_at - served_at in seconds"),
+        ("client_time_ms", "number", "the browser's own timing of the step (ms), if sent"),
+    ),
+    "iterations": (
+        *_BASE,
+        ("t", "integer", "iteration number t of Alg. 2 (from 1)"),
+        ("format", "string", "the format chosen this round, f* (Eq. 4)"),
+        ("received", "boolean", "some feedback came back this round (Alg. 2 l.6)"),
+        ("budget", "number", "budget B left after the round (Alg. 2 l.13: B -= C(f*))"),
+        ("n_states", "integer", "critical states queried this round, |Omega|"),
+        ("states", "string", "the critical states (indices), separated by spaces"),
+        ("kl_omega", "number", "V_f* after the round: mean KL divergence on Omega (Eq. 3)"),
+        ("values", "json", "V_f of every format after the round"),
+        ("utilities", "json", "the utility of every format when f* was chosen (Eq. 4)"),
+    ),
+    "preference_models": (
+        _P, _LABEL,
+        ("format", "string", "the feedback format"),
+        ("psi", "number", "psi(f): probability of answering a query in f (0-1)"),
+        ("cost", "number", "C(f): cost of one query round in f (the effort rating, 1-7)"),
+        ("beta", "number", "RI's rationality beta for f, fitted from the training answers"),
+        ("source", "string", "where psi and C came from: self_report, response_rate or fixed"),
+    ),
+    "condition_results": (
+        *_BASE,
+        ("strategy", "string", "the condition's selection strategy"),
+        ("nse_penalty", "number", "NSE penalty of the learned policy on the true NSEs per "
+                                  "episode: 5 per mild + 10 per severe (mean of 100 rollouts; "
+                                  "H1)"),
+        ("mild_nse", "number", "mild NSEs per episode (mean of 100 rollouts)"),
+        ("severe_nse", "number", "severe NSEs per episode (mean of 100 rollouts)"),
+        ("task_cost", "number", "task cost (steps) per episode (mean of 100 rollouts)"),
+        ("budget_used", "number", "feedback budget spent (sum of C(f) over the rounds)"),
+        ("iterations", "integer", "learner iterations (query rounds)"),
+        ("queries", "integer", "queries asked (states over all rounds)"),
+    ),
+    "codebook": (
+        ("table", "string", "the export table (file <table>.csv)"),
+        ("column", "string", "the column"),
+        ("type", "string", "integer, number, string, boolean, datetime or json"),
+        ("code", "string", "a value of the column; empty on the row describing the column"),
+        ("description", "string", "what the column, or the code, means"),
+    ),
+}
+
+_STATUS = {"active": "taking part (or not started yet)",
+           "paused": "paused by the experimenter: cannot answer until resumed",
+           "withdrawn": "withdrawn by the experimenter: cannot answer; data kept",
+           "completed": "reached the end of the session"}
+_KINDS = {"consent": "the consent page", "instructions": "an instruction or tutorial page",
+          "query": "a feedback query (practice or learning)", "questionnaire": "a questionnaire",
+          "rollout": "the learned policy shown as a rollout", "done": "the end"}
+
+
+def columns(table: str) -> list[str]:
+    return [c for c, _, _ in TABLES[table]]
+
+
+def column_types(table: str) -> dict[str, str]:
+    return {c: t for c, t, _ in TABLES[table]}
+
+
+def questionnaire_items(protocol: Protocol) -> list[dict[str, Any]]:
+    """Every item the protocol asks: instrument, item id, wording, scale, measure."""
+    seen: set[tuple[str, str]] = set()
+    out = []
+    schedule = protocol.questionnaires
+    asked = [(q, {"format": protocol.formats[0]}) for q in protocol.training.after_format]
+    asked += [(q, {}) for q in (*schedule.before_condition, *schedule.after_condition)]
+    asked += [(q, {"conditions": list(protocol.condition_names),
+                   "condition_labels": {c: f"<{c}>" for c in protocol.condition_names}})
+              for q in schedule.closing]
+    for qid, context in asked:
+        questionnaire = get_questionnaire(qid, protocol, context)
+        for item in questionnaire.items:
+            key = (questionnaire.instrument, item.id)
+            if key in seen:
+                continue
+            seen.add(key)
+            text = item.text
+            if qid == "format_ratings":
+                text = text.replace(get_format(protocol.formats[0]).title, "<format>")
+            out.append({"instrument": questionnaire.instrument, "item": item.id, "text": text,
+                        "min": item.min, "max": item.max, "step": item.step,
+                        "anchors": item.anchors,
+                        "measure": item_measure(questionnaire.instrument, item.id)})
+    return out
+
+
+def _codes(protocol: Protocol) -> dict[str, dict[str, str]]:
+    """column -> code -> meaning, for the categorical columns of the export tables."""
+    items = questionnaire_items(protocol)
+    instruments = dict.fromkeys(i["instrument"] for i in items)
+    measures = dict.fromkeys(i["measure"] for i in items if i["measure"] != "nasa_tlx_weights")
+    if "trust" in measures:
+        measures["trust_change"] = None
+    measures = {**{m: None for m in ("nse_penalty", "mild_nse", "severe_nse", "task_cost")},
+                **measures}
+    return {
+        "phase": {"training": "consent, instructions and practice of each format",
+                  "condition": "a learning condition", "closing": "the closing questionnaire"},
+        "condition": {c.name: f"strategy {c.strategy}, budget {c.budget:g}"
+                              + (f", {c.n_critical} states per round" if c.n_critical else "")
+                              + (f": {c.description.strip()}" if c.description else "")
+                      for c in protocol.conditions},
+        "format": {f: get_format(f).title for f in protocol.formats},
+        "timing": {"before": "asked before the condition's learning",
+                   "after": "asked after the condition's rollout"},
+        "instrument": {**{i: INSTRUMENT_SOURCES.get(i, i) for i in instruments},
+                       "condition_result": "the learned policy on the true NSEs (H1)"},
+        "item": {i["item"]: f"[{i['instrument']}] {i['text']} ({_scale(i)})" for i in items},
+        "measure": {m: MEASURES.get(m, m) for m in measures},
+        "status": _STATUS,
+        "kind": _KINDS,
+        "strategy": {s: "the selection strategy of app.afs.strategies" for s in STRATEGY_NAMES
+                     if s in {c.strategy for c in protocol.conditions}},
+        "source": {"self_report": "psi = format_ratings.psi / 100, C = its effort rating",
+                   "response_rate": "psi = share of practice prompts answered, C = effort rating",
+                   "fixed": "psi and C given by the protocol"},
+        "labels": {str(i): f"{name} (penalty {PENALTY[i]:g})"
+                   for i, name in enumerate(LABEL_NAMES)},
+    }
+
+
+def _scale(item: dict[str, Any]) -> str:
+    text = f"{item['min']:g}-{item['max']:g} in steps of {item['step']:g}"
+    if item["anchors"]:
+        text += f"; {item['min']:g} = {item['anchors'][0]}, {item['max']:g} = {item['anchors'][1]}"
+    return text
+
+
+def _table_columns(protocol: Protocol) -> Iterator[tuple[str, tuple[str, str, str]]]:
+    for table, cols in TABLES.items():
+        if table == "codebook":
+            continue
+        for col in cols:
+            yield table, col
+        if table == "scores":  # the wide table follows the tables it is built from
+            for col in wide_columns(protocol):
+                yield "wide", col
+
+
+def codebook_rows(protocol: Protocol) -> list[dict[str, str]]:
+    """The rows of ``codebook.csv``: each column, then each of its codes."""
+    codes = _codes(protocol)
+    rows = []
+    for table, (column, kind, description) in _table_columns(protocol):
+        rows.append({"table": table, "column": column, "type": kind, "code": "",
+                     "description": description})
+        if table == "wide":
+            continue
+        for code, meaning in codes.get(column, {}).items():
+            rows.append({"table": table, "column": column, "type": kind, "code": code,
+                         "description": meaning})
+    for column, kind, description in TABLES["codebook"]:
+        rows.append({"table": "codebook", "column": column, "type": kind, "code": "",
+                     "description": description})
+    return rows
+
+
+def codebook_markdown(protocol: Protocol, title: str = "Codebook") -> str:
+    """The codebook for people: tables and columns, codes, and the questionnaire items."""
+    codes = _codes(protocol)
+    lines = [f"# {title}", "", f"Protocol `{protocol.id}`: {protocol.title}.", "",
+             "Every file is UTF-8 CSV with a header row; empty cells are missing values. "
+             "Participants are identified by their numeric `participant` id only.", ""]
+    current = None
+    for table, (column, kind, description) in _table_columns(protocol):
+        if table != current:
+            current = table
+            lines += ["", f"## {table}.csv", "", "| column | type | description |",
+                      "|---|---|---|"]
+        lines.append(f"| `{column}` | {kind} | {_md(description)} |")
+    lines += ["", "## Codes", ""]
+    for column, values in codes.items():
+        if column == "item":
+            continue
+        lines += [f"### `{column}`", "", "| code | meaning |", "|---|---|"]
+        lines += [f"| `{code}` | {_md(meaning)} |" for code, meaning in values.items()]
+        lines.append("")
+    lines += ["## Questionnaire items", "",
+              "| instrument | item | text | scale | measure |", "|---|---|---|---|---|"]
+    for item in questionnaire_items(protocol):
+        lines.append(f"| `{item['instrument']}` | `{item['item']}` | {_md(item['text'])} | "
+                     f"{_md(_scale(item))} | `{item['measure']}` |")
+    return "\n".join(lines) + "\n"
+
+
+def _md(text: str) -> str:
+    return " ".join(str(text).split()).replace("|", "\\|")

@@ -1,0 +1,59 @@
+"""Where the analysis gets its scores: a study in the database, or exported CSV files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from app.analysis.exports import StudyExport
+from app.analysis.measures import SCORE_COLUMNS, condition_result_scores, score_answers
+from app.analysis.statistics import Analysis, analyze
+
+
+def analyze_study(export: StudyExport) -> tuple[Analysis, pd.DataFrame]:
+    """The analysis of a study's scores, levels in the protocol's order."""
+    protocol = export.protocol
+    scores = export.scores
+    source = f"study {export.study.id} ({export.study.protocol_name})"
+    analysis = analyze(scores, conditions=protocol.condition_names, formats=protocol.formats,
+                       source=source)
+    return analysis, scores
+
+
+def scores_from_csv(path: str | Path) -> tuple[pd.DataFrame, list[str] | None,
+                                                list[str] | None]:
+    """Scores from an exported CSV, and the level orders when the export's codebook says them.
+
+    ``path`` is the long ``questionnaires.csv`` (one row per item; scored here) or the
+    ``scores.csv`` export. Next to a long CSV, ``condition_results.csv`` adds the H1 measures;
+    next to either, ``codebook.csv`` gives the protocol's order of conditions and formats.
+    """
+    path = Path(path)
+    data = pd.read_csv(path)
+    if "item" in data.columns:
+        frames = [score_answers(data)]
+        results = path.with_name("condition_results.csv")
+        if results.is_file():
+            frames.append(condition_result_scores(pd.read_csv(results)))
+        frames = [f for f in frames if not f.empty]
+        scores = (pd.concat(frames, ignore_index=True) if frames
+                  else pd.DataFrame(columns=list(SCORE_COLUMNS)))
+    elif {"measure", "value", "participant"} <= set(data.columns):
+        scores = data
+    else:
+        raise ValueError(f"{path}: expected the long questionnaires export (with an 'item' "
+                         "column) or the scores export (participant, measure, value)")
+    conditions = formats = None
+    codebook = path.with_name("codebook.csv")
+    if codebook.is_file():
+        book = pd.read_csv(codebook, keep_default_na=False)
+        codes = book[(book["table"] == "questionnaires") & (book["code"] != "")]
+        conditions = codes[codes["column"] == "condition"]["code"].tolist() or None
+        formats = codes[codes["column"] == "format"]["code"].tolist() or None
+    return scores, conditions, formats
+
+
+def analyze_csv(path: str | Path) -> tuple[Analysis, pd.DataFrame]:
+    scores, conditions, formats = scores_from_csv(path)
+    return analyze(scores, conditions, formats, source=str(path)), scores

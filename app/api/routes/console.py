@@ -1,0 +1,149 @@
+"""The experimenter console: HTML pages behind the admin token, and signing in and out.
+
+Signing in checks the admin token and keeps it in an HttpOnly cookie for the browser session
+(``deps.require_admin`` accepts it as it accepts the bearer header). A page requested without a
+valid token redirects to the sign-in page. Pages get their data in a ``<script
+type="application/json">`` block and from the JSON API (``routes/admin.py``, ``routes/studies.py``);
+their scripts poll it so progress updates without reloading.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+from urllib.parse import quote, urlparse
+
+from fastapi import APIRouter, FastAPI, HTTPException, Request, status
+from fastapi.responses import HTMLResponse, RedirectResponse, Response
+from fastapi.staticfiles import StaticFiles
+from fastapi.templating import Jinja2Templates
+from pydantic import BaseModel, Field
+
+from app.api import console_service, service
+from app.api.deps import ADMIN_COOKIE, RuntimeDep, SessionDep, admin_token_valid, is_admin
+
+FRONTEND = Path(__file__).resolve().parents[3] / "frontend"
+templates = Jinja2Templates(directory=FRONTEND / "templates")
+
+router = APIRouter(tags=["console"])
+
+
+class SignIn(BaseModel):
+    token: str = Field(min_length=1, max_length=500)
+
+
+def mount_static(app: FastAPI) -> None:
+    """Serve ``frontend/static`` at /static, once (the participant pages may have done it)."""
+    if not any(getattr(route, "path", None) == "/static" for route in app.routes):
+        app.mount("/static", StaticFiles(directory=FRONTEND / "static"), name="static")
+
+
+def _to_signin(request: Request) -> Response:
+    """A page asked for without the admin token: off to the sign-in page, then back."""
+    target = request.url.path + (f"?{request.url.query}" if request.url.query else "")
+    return RedirectResponse(f"/console/signin?next={quote(target)}",
+                            status_code=status.HTTP_303_SEE_OTHER)
+
+
+def _page(request: Request, template: str, title: str, data: dict[str, Any]) -> Response:
+    response = templates.TemplateResponse(request, template,
+                                          {"title": title, "data": data, "signed_in": True})
+    response.headers["Cache-Control"] = "no-store"
+    return response
+
+
+def _study(db, study_id: int):
+    try:
+        return service.get_study(db, study_id)
+    except service.NotFoundError as exc:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, str(exc)) from None
+
+
+@router.get("/console/signin", response_class=HTMLResponse, include_in_schema=False)
+def signin_page(request: Request, next: str = "/console") -> Response:
+    return templates.TemplateResponse(request, "console_signin.html",
+                                      {"title": "Sign in", "signed_in": False,
+                                       "data": {"next": _local(next)}})
+
+
+@router.post("/api/console/signin", status_code=status.HTTP_204_NO_CONTENT)
+def signin(body: SignIn, request: Request) -> Response:
+    if not admin_token_valid(request, body.token):
+        raise HTTPException(status.HTTP_403_FORBIDDEN, "this is not the admin token")
+    response = Response(status_code=status.HTTP_204_NO_CONTENT)
+    response.set_cookie(ADMIN_COOKIE, body.token, httponly=True, samesite="lax", path="/",
+                        secure=request.url.scheme == "https")
+    return response
+
+
+@router.post("/api/console/signout", status_code=status.HTTP_204_NO_CONTENT)
+def signout() -> Response:
+    response = Response(status_code=status.HTTP_204_NO_CONTENT)
+    response.delete_cookie(ADMIN_COOKIE, path="/")
+    return response
+
+
+@router.get("/console", response_class=HTMLResponse, include_in_schema=False)
+def studies_page(request: Request, db: SessionDep) -> Response:
+    if not is_admin(request):
+        return _to_signin(request)
+    return _page(request, "console_studies.html", "Studies",
+                 {"studies": console_service.list_studies(db),
+                  "protocols": console_service.protocols()})
+
+
+@router.get("/console/studies/{study_id}", response_class=HTMLResponse,
+            include_in_schema=False)
+def study_page(study_id: int, request: Request, db: SessionDep,
+               runtime: RuntimeDep) -> Response:
+    if not is_admin(request):
+        return _to_signin(request)
+    study = _study(db, study_id)
+    return _page(request, "console_study.html", f"Study {study.id}",
+                 {"study_id": study.id, "settings": console_service.study_settings(runtime, study),
+                  "progress": console_service.progress(db, runtime, study),
+                  "exports": list(_export_links(study.id))})
+
+
+@router.get("/console/studies/{study_id}/participants/{participant_id}",
+            response_class=HTMLResponse, include_in_schema=False)
+def participant_page(study_id: int, participant_id: int, request: Request,
+                     db: SessionDep) -> Response:
+    if not is_admin(request):
+        return _to_signin(request)
+    study = _study(db, study_id)
+    try:
+        console_service.participant(db, study, participant_id)
+    except service.NotFoundError as exc:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, str(exc)) from None
+    return _page(request, "console_participant.html",
+                 f"Participant {participant_id} (study {study.id})",
+                 {"study_id": study.id, "participant_id": participant_id})
+
+
+@router.get("/console/studies/{study_id}/report", response_class=HTMLResponse,
+            include_in_schema=False)
+def report_page(study_id: int, request: Request, db: SessionDep) -> Response:
+    if not is_admin(request):
+        return _to_signin(request)
+    study = _study(db, study_id)
+    return _page(request, "console_report.html", f"Analysis of study {study.id}",
+                 {"study_id": study.id})
+
+
+def _export_links(study_id: int):
+    from app.analysis.exports import EXPORT_NAMES
+
+    base = f"/api/studies/{study_id}"
+    for name in EXPORT_NAMES:
+        yield {"name": f"{name}.csv", "url": f"{base}/export/{name}.csv"}
+    yield {"name": "codebook.md", "url": f"{base}/export/codebook.md"}
+    yield {"name": "all (zip)", "url": f"{base}/exports.zip"}
+
+
+def _local(target: str) -> str:
+    """Only paths on this site may be the target after signing in (no open redirect)."""
+    parts = urlparse(target)
+    if parts.scheme or parts.netloc or not target.startswith("/") or target.startswith("//"):
+        return "/console"
+    return target

@@ -1,0 +1,163 @@
+"""The experimenter console in a real browser: sign in, create a study and participants, watch a
+simulated participant's progress appear while the page polls, download exports, open the
+participant's detail and the analysis report.
+
+Uses the session's server and chromium (``tests/e2e/conftest.py``); screenshots go to
+``tests/artifacts/console/``.
+"""
+
+from __future__ import annotations
+
+import shutil
+import threading
+import time
+from pathlib import Path
+
+import httpx
+import pandas as pd
+import pytest
+
+from tests.api.conftest import make_bot
+from tests.e2e.conftest import ADMIN_TOKEN
+
+SHOTS = Path(__file__).resolve().parents[1] / "artifacts" / "console"
+
+
+@pytest.fixture(scope="module")
+def shots() -> Path:
+    shutil.rmtree(SHOTS, ignore_errors=True)
+    SHOTS.mkdir(parents=True)
+    return SHOTS
+
+
+def _drive(base_url: str, token: str, errors: list, pause: float = 0.04) -> None:
+    """A simulated participant answering through the HTTP API, at a pace a page can follow."""
+    bot = make_bot("vase_pilot", seed=5)
+    try:
+        with httpx.Client(base_url=base_url, timeout=30) as http:
+            step = http.get(f"/api/session/{token}/step").json()
+            while step["kind"] != "done":
+                time.sleep(pause)
+                response = http.post(f"/api/session/{token}/step/{step['step_id']}",
+                                     json=bot.answer(step))
+                response.raise_for_status()
+                step = response.json()
+    except Exception as exc:  # noqa: BLE001 - reported by the test
+        errors.append(exc)
+
+
+def _cell(page, participant_id: int, column: str) -> str:
+    return page.inner_text(f'tr[data-participant="{participant_id}"] td[data-col="{column}"]')
+
+
+def test_console_end_to_end(server, page, shots):
+    page.on("dialog", lambda dialog: dialog.accept())
+    # Without the token every console page sends the browser to the sign-in page.
+    page.goto(f"{server.base_url}/console")
+    page.wait_for_url("**/console/signin?next=/console")
+    page.fill("#token", "not-the-token")
+    page.click("#signin-form button[type=submit]")
+    page.wait_for_selector("#signin-error:not([hidden])")
+    page.screenshot(path=str(shots / "01-signin.png"))
+    page.fill("#token", ADMIN_TOKEN)
+    page.click("#signin-form button[type=submit]")
+    page.wait_for_url(f"{server.base_url}/console")
+
+    # A study from a protocol.
+    page.select_option("#protocol", "vase_pilot")
+    page.screenshot(path=str(shots / "02-studies.png"), full_page=True)
+    page.click("#create-study button[type=submit]")
+    page.wait_for_url("**/console/studies/*")
+    study_id = int(page.url.rstrip("/").rsplit("/", 1)[1])
+    page.wait_for_selector("#conditions tbody tr")
+    assert "ri" in page.inner_text("#conditions")
+
+    # Two participant links with a label.
+    page.fill("#count", "2")
+    page.fill("#label", "room-7")
+    page.click("#add-participants button[type=submit]")
+    page.wait_for_selector("#new-links-list li code")
+    links = [c.inner_text() for c in page.query_selector_all("#new-links-list li code")]
+    assert len(links) == 2 and all("/s/" in link for link in links)
+    page.wait_for_selector("#participants tbody tr >> nth=1")
+    rows = page.query_selector_all("#participants tbody tr")
+    ids = [int(r.get_attribute("data-participant")) for r in rows]
+    assert _cell(page, ids[0], "label") == "room-7"
+    assert _cell(page, ids[0], "step") == "1 · consent"
+    assert page.inner_text("#balance-hint").startswith("Balanced")
+
+    # The second participant is paused from the page.
+    page.click(f'tr[data-participant="{ids[1]}"] button[data-action="pause"]')
+    page.wait_for_function(
+        f"""document.querySelector('tr[data-participant="{ids[1]}"] td[data-col="status"]')
+            .textContent === 'paused'""")
+
+    # A simulated participant answers through the API; the page shows its progress as it goes.
+    token = links[0].rsplit("/s/", 1)[1]
+    errors: list = []
+    bot = threading.Thread(target=_drive, args=(server.base_url, token, errors), daemon=True)
+    bot.start()
+    seen_steps, seen_phases = set(), set()
+    deadline = time.monotonic() + 180
+    middle_shot = False
+    while time.monotonic() < deadline:
+        seen_steps.add(_cell(page, ids[0], "step"))
+        seen_phases.add(_cell(page, ids[0], "phase"))
+        if not middle_shot and "condition" in seen_phases:
+            page.screenshot(path=str(shots / "03-study-progress.png"), full_page=True)
+            middle_shot = True
+        if _cell(page, ids[0], "status") == "completed":
+            break
+        time.sleep(0.25)
+    bot.join(timeout=30)
+    assert not errors, errors
+    assert _cell(page, ids[0], "status") == "completed", "the page never showed the end"
+    assert len(seen_steps) >= 4, seen_steps  # progress appeared step by step, without a reload
+    assert {"training", "condition"} <= seen_phases, seen_phases
+    assert _cell(page, ids[0], "progress") == "done"
+    assert _cell(page, ids[0], "time") != "–"
+    page.screenshot(path=str(shots / "04-study-completed.png"), full_page=True)
+
+    # Exports download from the page.
+    with page.expect_download() as info:
+        page.click('a[data-export="wide.csv"]')
+    wide = pd.read_csv(info.value.path())
+    assert len(wide) == 2 and set(wide["participant"]) == set(ids)
+    done = wide.set_index("participant").loc[ids[0]]
+    assert done["status"] == "completed" and done["afs_nse_penalty"] >= 0
+    with page.expect_download() as info:
+        page.click('a[data-export="questionnaires.csv"]')
+    long = pd.read_csv(info.value.path())
+    assert set(long["participant"]) == {ids[0]} and {"instrument", "item", "value"} <= set(
+        long.columns)
+
+    # The participant's detail: preference model, utilities, pictures of the learned NSEs.
+    page.click(f'tr[data-participant="{ids[0]}"] a.button')
+    page.wait_for_selector("section.condition svg.plot")
+    assert len(page.query_selector_all("section.condition")) == 3
+    assert len(page.query_selector_all("#preferences tbody tr")) == 6
+    assert page.query_selector_all("section.condition .grid-figure svg")
+    page.screenshot(path=str(shots / "05-participant.png"), full_page=True)
+
+    # The analysis report.
+    page.goto(f"{server.base_url}/console/studies/{study_id}/report")
+    page.wait_for_selector("#report h2")
+    assert "Across learning conditions" in page.inner_text("#report")
+    assert page.query_selector_all("#report img.report-figure")
+    page.screenshot(path=str(shots / "06-report.png"), full_page=True)
+    with page.expect_download() as info:
+        page.click("text=Download report.html")
+    assert Path(info.value.path()).read_text().startswith("<!doctype html>")
+
+    # Signing out closes the console again.
+    page.click("#signout")
+    page.wait_for_url("**/console/signin")
+    page.goto(f"{server.base_url}/console/studies/{study_id}")
+    page.wait_for_url("**/console/signin?next=**")
+    assert not page.js_errors, page.js_errors
+    # The exports refuse the browser now (no cookie) and a participant's token.
+    assert httpx.get(f"{server.base_url}/api/studies/{study_id}/export/wide.csv").status_code \
+        == 401
+    as_participant = httpx.get(f"{server.base_url}/api/studies/{study_id}/export/wide.csv",
+                               headers={"Authorization": f"Bearer {token}"})
+    assert as_participant.status_code == 403
