@@ -12,7 +12,10 @@ $(BIN)/.installed: pyproject.toml
 .PHONY: install serve demo test lint
 install: $(BIN)/.installed
 
+# Clips are pre-rendered once (cached in var/clips; later starts skip them), so no participant
+# waits on a render.
 serve: install
+	$(BIN)/afs-study render --protocol kinova_delivery --jobs 2
 	$(BIN)/afs-study serve
 
 demo: install
