@@ -30,9 +30,10 @@ from sklearn import config_context
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.dummy import DummyClassifier
 from sklearn.ensemble import RandomForestClassifier
-from sklearn.model_selection import KFold, RandomizedSearchCV
+from sklearn.model_selection import KFold, ParameterSampler, RandomizedSearchCV
 from sklearn.utils.validation import check_is_fitted
 
+from app.afs.forest import FittedForest, forest_predict, forest_recipe
 from app.afs.labels import N_LABELS
 
 #: Search space: small forests (the feature spaces are tiny), so that one search stays cheap.
@@ -114,7 +115,9 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
     Attributes
     ----------
     estimator_ : RandomForestClassifier or DummyClassifier
-        The fitted model (a constant ``DummyClassifier`` when one label is seen).
+        The fitted model (a constant ``DummyClassifier`` when one label is seen). The forest
+        object is built on first access; ``predict`` gets its predictions from the same trees
+        without it (``app.afs.forest``).
     best_params_ : dict
         Forest parameters: the search winner (lowest CV mean-squared error),
         ``FALLBACK_PARAMS`` when the search was skipped, ``{}`` for a single class.
@@ -149,10 +152,10 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
         cacheable = isinstance(self.random_state, int) and _space_key(space) is not None
         key = (X_u.shape, X_u.tobytes(), y_u.tobytes(), self.n_iter, self.cv, _space_key(space),
                self.random_state) if cacheable else None
-        (estimator, best, results), self.cache_hit_ = self._cache().get_or_compute(
+        (model, best, results), self.cache_hit_ = self._cache().get_or_compute(
             key, lambda: self._fit_canonical(X_u, y_u, space))
-        self.estimator_, self.best_params_, self.search_results_ = estimator, dict(best), results
-        self.classes_ = estimator.classes_
+        self._model, self.best_params_, self.search_results_ = model, dict(best), results
+        self.classes_ = model.classes_
         self.n_features_in_ = X.shape[1]
         self.n_rows_ = len(X_u)
         self.fit_key_ = key
@@ -168,20 +171,16 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
         if len(X_u) < self.cv:
             best = dict(FALLBACK_PARAMS)
         else:
-            search = RandomizedSearchCV(
-                RandomForestClassifier(random_state=forest_seed), space, n_iter=self.n_iter,
-                scoring="neg_mean_squared_error",  # max of -MSE: the LOWEST error wins (paper)
-                cv=KFold(n_splits=self.cv, shuffle=True, random_state=cv_seed),
-                refit=False, random_state=search_seed)
-            with config_context(assume_finite=True):
-                search.fit(X_u, y_u)
-            best = dict(search.best_params_)
-            results = tuple(zip(search.cv_results_["params"],
-                                (-search.cv_results_["mean_test_score"]).tolist(), strict=True))
-        forest = RandomForestClassifier(**best, random_state=forest_seed)
-        with config_context(assume_finite=True):
-            forest.fit(X_u, y_u)
-        return forest, best, results
+            best, results = _randomized_search(X_u, y_u, space, self.n_iter, self.cv,
+                                               search_seed, cv_seed, forest_seed)
+        return _FinalForest(best, forest_seed, X_u, y_u), best, results
+
+    @property
+    def estimator_(self) -> RandomForestClassifier | DummyClassifier:
+        model = self.__dict__.get("_model")
+        if model is None:
+            raise AttributeError("'NSEClassifier' object has no attribute 'estimator_'")
+        return model.forest if isinstance(model, _FinalForest) else model
 
     def _cache(self) -> ModelCache:
         if self.cache is not None:
@@ -193,24 +192,115 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
 
     def predict(self, X: np.ndarray) -> np.ndarray:
         """Label codes q(s, a), computed once per distinct row of X (and memoised)."""
-        check_is_fitted(self, "estimator_")
+        check_is_fitted(self, "classes_")
         X = _check_features(X, n_features=self.n_features_in_, allow_empty=True)
         if len(X) == 0:
             return np.zeros(0, dtype=np.int64)
-        X_u, inverse = np.unique(X, axis=0, return_inverse=True)
+        X_u, inverse = _unique_rows(X)
         key = None if self.fit_key_ is None else ("predict", self.fit_key_, X_u.tobytes())
         labels, _ = self._cache().get_or_compute(
-            key, lambda: np.asarray(self.estimator_.predict(X_u), dtype=np.int64))
+            key, lambda: np.asarray(self._model.predict(X_u), dtype=np.int64))
         return labels[inverse.reshape(-1)]
+
+
+class _FinalForest:
+    """The forest of the search winner on the whole canonical training set.
+
+    It predicts from its trees (``app.afs.forest.FittedForest``, the predictions of
+    ``RandomForestClassifier(**params, random_state=seed).fit(X, y)``) and builds that
+    ``RandomForestClassifier`` only when ``forest`` is asked for.
+    """
+
+    def __init__(self, params: Mapping[str, Any], seed: int, X: np.ndarray,
+                 y: np.ndarray) -> None:
+        self.params, self.seed, self._X, self._y = dict(params), seed, X, y
+        self.classes_ = np.unique(y)
+        recipe = forest_recipe(params)
+        self._trees = None if recipe is None else FittedForest(recipe, seed, X, y)
+        self._forest: RandomForestClassifier | None = None
+
+    @property
+    def forest(self) -> RandomForestClassifier:
+        if self._forest is None:
+            forest = RandomForestClassifier(**self.params, random_state=self.seed)
+            with config_context(assume_finite=True):
+                self._forest = forest.fit(self._X, self._y)
+        return self._forest
+
+    def predict(self, X: np.ndarray) -> np.ndarray:
+        return (self.forest if self._trees is None else self._trees).predict(X)
+
+
+def _randomized_search(X_u: np.ndarray, y_u: np.ndarray, space: Mapping[str, Any], n_iter: int,
+                       cv: int, search_seed: int, cv_seed: int,
+                       forest_seed: int) -> tuple[dict[str, Any], tuple]:
+    """Best forest parameters by randomized search with K-fold CV, lowest mean MSE (paper).
+
+    Computes exactly what ``RandomizedSearchCV(RandomForestClassifier(random_state=forest_seed),
+    space, n_iter=n_iter, scoring="neg_mean_squared_error", cv=KFold(cv, shuffle=True,
+    random_state=cv_seed), refit=False, random_state=search_seed)`` computes (same candidates,
+    folds, forests, scores and winner; ``tests/afs/test_nse_model.py`` checks it), but fits each
+    fold's forest with :func:`app.afs.forest.forest_predict`, without the per-tree cloning and
+    validation that dominate the cost on a few dozen rows. Falls back to ``RandomizedSearchCV``
+    for forest parameters that the shortcut does not reproduce.
+    """
+    candidates = list(ParameterSampler(space, n_iter, random_state=search_seed))
+    recipes = [forest_recipe(params) for params in candidates]
+    if any(recipe is None for recipe in recipes):
+        return _sklearn_randomized_search(X_u, y_u, space, n_iter, cv, search_seed, cv_seed,
+                                          forest_seed)
+    folds = list(KFold(n_splits=cv, shuffle=True, random_state=cv_seed).split(X_u))
+    scores = np.empty((len(candidates), len(folds)))
+    scratch = np.random.RandomState(0)
+    for i, recipe in enumerate(recipes):
+        for j, (train, test) in enumerate(folds):
+            pred = forest_predict(recipe, forest_seed, X_u[train], y_u[train], X_u[test],
+                                  scratch)
+            scores[i, j] = -float(np.mean((y_u[test] - pred) ** 2))  # -MSE of the fold
+    means = np.average(scores, axis=1)
+    best = int(np.argmax(means))  # RandomizedSearchCV: rank 1 = highest -MSE, first on ties
+    return dict(candidates[best]), tuple(zip(candidates, (-means).tolist(), strict=True))
+
+
+def _sklearn_randomized_search(X_u: np.ndarray, y_u: np.ndarray, space: Mapping[str, Any],
+                               n_iter: int, cv: int, search_seed: int, cv_seed: int,
+                               forest_seed: int) -> tuple[dict[str, Any], tuple]:
+    """The reference computation of :func:`_randomized_search`, with scikit-learn's search."""
+    search = RandomizedSearchCV(
+        RandomForestClassifier(random_state=forest_seed), space, n_iter=n_iter,
+        scoring="neg_mean_squared_error",  # max of -MSE: the LOWEST error wins (paper)
+        cv=KFold(n_splits=cv, shuffle=True, random_state=cv_seed),
+        refit=False, random_state=search_seed)
+    with config_context(assume_finite=True):
+        search.fit(X_u, y_u)
+    return dict(search.best_params_), tuple(zip(
+        search.cv_results_["params"], (-search.cv_results_["mean_test_score"]).tolist(),
+        strict=True))
 
 
 def canonical_training_set(X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Distinct feature rows (sorted) with their majority label; ties go to the severer label."""
-    X_u, inverse = np.unique(X, axis=0, return_inverse=True)
+    X_u, inverse = _unique_rows(X)
     votes = np.zeros((len(X_u), N_LABELS), dtype=np.int64)
     np.add.at(votes, (inverse.reshape(-1), y), 1)
     majority = N_LABELS - 1 - np.argmax(votes[:, ::-1], axis=1)  # last max = most severe
     return np.ascontiguousarray(X_u), majority.astype(np.int64)
+
+
+def _unique_rows(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(X, axis=0, return_inverse=True)`` for int64 rows (inverse flattened).
+
+    Non-negative rows are sorted through one mixed-radix integer per row (first column most
+    significant, so the order is the same lexicographic order), several times faster.
+    """
+    if X.size and X.min() >= 0:
+        radix = [int(m) + 1 for m in X.max(axis=0)]
+        if np.prod(radix, dtype=object) < 2**62:
+            weights = np.cumprod([1, *radix[:0:-1]])[::-1].astype(np.int64)
+            _, first, inverse = np.unique(X @ weights, return_index=True, return_inverse=True)
+            return X[first], inverse.reshape(-1)
+    X_u, inverse = np.unique(X, axis=0, return_inverse=True)
+    return X_u, inverse.reshape(-1)
 
 
 def predict_table(model: NSEClassifier | None, sa_features: np.ndarray,

@@ -181,3 +181,63 @@ def test_predict_table_labels_every_valid_pair_and_invalid_ones_safe() -> None:
     np.testing.assert_array_equal(predict_table(None, sa, valid), np.zeros((n_states, 6)))
     with pytest.raises(ValueError, match="sa_features"):
         predict_table(model, sa[:, :, 0], valid)
+
+
+@pytest.mark.parametrize("fast_trees", [True, False])
+def test_the_search_is_exactly_scikit_learns_randomized_search(fast_trees, monkeypatch) -> None:
+    from app.afs import forest, nse_model
+
+    if not fast_trees:  # the public per-tree path, used when the builder check fails
+        monkeypatch.setattr(forest, "fast_trees_available", lambda: False)
+    else:
+        assert forest.fast_trees_available()
+    rng = np.random.default_rng(9)
+    space = {**nse_model.DEFAULT_PARAM_DISTRIBUTIONS, "max_features": ["sqrt", None, 2],
+             "min_samples_leaf": [1, 3]}
+    for k in range(12):
+        X, y = canonical_training_set(*_sample(rng, int(rng.integers(4, 150)), noise=0.3))
+        seeds = [int(s) for s in rng.integers(2**31 - 1, size=3)]
+        n_iter = 3 + k % 4
+        fast = nse_model._randomized_search(X, y, space, n_iter, 3, *seeds)
+        reference = nse_model._sklearn_randomized_search(X, y, space, n_iter, 3, *seeds)
+        assert fast == reference
+
+
+def test_forest_predictions_equal_a_fitted_random_forest() -> None:
+    from sklearn.ensemble import RandomForestClassifier
+
+    from app.afs.forest import forest_predict, forest_recipe
+
+    rng = np.random.default_rng(10)
+    for params in ({"n_estimators": 7}, {"n_estimators": 4, "bootstrap": False,
+                                         "max_features": None, "criterion": "entropy"},
+                   {"n_estimators": 5, "max_depth": 2, "min_samples_leaf": 2,
+                    "min_samples_split": 5}, {"n_estimators": 3, "ccp_alpha": 0.01}):
+        X, y = _sample(rng, 60, noise=0.4)
+        expected = RandomForestClassifier(**params, random_state=3).fit(X, y).predict(GRID)
+        recipe = forest_recipe(params)
+        assert recipe is not None
+        np.testing.assert_array_equal(forest_predict(recipe, 3, X, y, GRID), expected)
+    assert forest_recipe({"max_samples": 0.5}) is None  # not reproduced: sklearn's search runs
+
+
+def test_unique_rows_is_numpys_unique_on_rows() -> None:
+    from app.afs.nse_model import _unique_rows
+
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        X = rng.integers(0, rng.integers(1, 9), size=(int(rng.integers(1, 300)),
+                                                      int(rng.integers(1, 7))))
+        if rng.random() < 0.2:
+            X[0, 0] = -3  # negative values take numpy's path
+        rows, inverse = _unique_rows(X)
+        expected, expected_inverse = np.unique(X, axis=0, return_inverse=True)
+        np.testing.assert_array_equal(rows, expected)
+        np.testing.assert_array_equal(inverse, expected_inverse.reshape(-1))
+
+
+def test_predictions_come_from_the_same_forest_as_estimator() -> None:
+    rng = np.random.default_rng(12)
+    for n in (40, 120, 300):
+        model = NSEClassifier().fit(*_sample(rng, n, noise=0.3))
+        np.testing.assert_array_equal(model.predict(GRID), model.estimator_.predict(GRID))
