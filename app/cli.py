@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from app.afs import demo
 from app.analysis import analyze_command, export_command
 from app.api import serve
+from app.experiments import command as simulate_command
 from app.render import command as render_command
 
 
@@ -17,6 +18,8 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
     demo.add_arguments(commands.add_parser(
         "demo", help="a quick simulated AFS run that prints what the robot learned"))
+    simulate_command.add_arguments(commands.add_parser(
+        "simulate", help="the paper's simulated experiments: results, summary tables, plots"))
     render_command.add_arguments(commands.add_parser(
         "render", help="pre-render every robot clip a study of a domain can show"))
     serve.add_arguments(commands.add_parser(

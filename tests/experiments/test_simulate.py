@@ -1,0 +1,153 @@
+"""``afs-study simulate`` end to end: files, columns, reproducibility, bad options."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from app.cli import main
+from app.experiments.runner import TIME_COLUMNS
+from app.experiments.spec import DEFAULTS, METHOD_NAMES
+
+REQUIRED_COLUMNS = ["domain", "method", "variant", "budget", "trial", "penalty", "mild",
+                    "severe", "cost", "train_penalty", "queries_total", "budget_used",
+                    "iterations", "wall_time",
+                    *(f"queries_{f}" for f in ("approval", "annotated_approval", "correction",
+                                               "annotated_correction", "ranking", "dam"))]
+PLOTS = ["penalty_vs_budget.png", "kld_stopping.png", "clustering.png", "variants.png",
+         "format_utility.png"]
+
+
+def _simulate(out: Path, *options: str) -> int:
+    return main(["simulate", "--no-progress", "--out", str(out), *options])
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("simulate") / "quick"
+    assert _simulate(out, "--quick", "--jobs", "2") == 0
+    return out
+
+
+def _results(out: Path) -> pd.DataFrame:
+    return pd.read_csv(out / "results.csv").drop(columns=list(TIME_COLUMNS))
+
+
+def test_quick_run_writes_every_table_plot_and_the_config(quick):
+    results = pd.read_csv(quick / "results.csv")
+    assert set(REQUIRED_COLUMNS) <= set(results.columns)
+    config = json.loads((quick / "config.json").read_text())
+    spec = config["parameters"]
+    runs = len(METHOD_NAMES) + len(spec["settings"]) - 1  # variants run for AFS only
+    assert len(results) == len(spec["domains"]) * runs * len(spec["budgets"]) * spec["trials"]
+    assert set(results["domain"]) == set(DEFAULTS["domains"])
+    assert set(results["method"]) == set(METHOD_NAMES)
+    assert {"main", "stopping=kld", "kcenters K=2", "utility=numerator"} <= set(
+        results["variant"])
+    summary = pd.read_csv(quick / "summary.csv")
+    assert {"n", "penalty_mean", "penalty_se", "cost_mean", "budget_used_mean"} <= set(
+        summary.columns)
+    assert (summary["n"] == spec["trials"]).all()
+    assert "| domain | method |" in (quick / "summary.md").read_text()
+    for plot in PLOTS:
+        assert (quick / plot).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", plot
+    assert config["git"].keys() == {"commit", "dirty"} and config["package"]["version"]
+    assert config["command"].startswith("afs-study simulate --domains")
+    assert not list(quick.parent.glob(".*partial"))
+
+
+def test_learning_stops_at_each_budget_and_queries_add_up(quick):
+    results = pd.read_csv(quick / "results.csv")
+    learners = results[~results["method"].isin(["naive", "oracle"])]
+    by_budget = learners[learners["stopping"] == "budget"]
+    assert (by_budget["budget_used"] >= by_budget["budget"]).all()
+    query_columns = [c for c in results.columns
+                     if c.startswith("queries_") and c != "queries_total"]
+    assert (results[query_columns].sum(axis=1) == results["queries_total"]).all()
+    # A larger budget continues the same run: iterations never decrease along the budgets.
+    keys = ["domain", "method", "variant", "trial"]
+    assert (learners.sort_values([*keys, "budget"]).groupby(keys)["iterations"]
+            .apply(lambda s: s.is_monotonic_increasing)).all()
+
+
+def test_afs_penalty_at_the_largest_budget_is_below_naive_on_every_domain(quick):
+    summary = pd.read_csv(quick / "summary.csv")
+    top = summary[(summary["budget"] == summary["budget"].max()) & (summary["variant"] == "main")]
+    penalty = top.pivot(index="domain", columns="method", values="penalty_mean")
+    assert (penalty["afs"] < penalty["naive"]).all(), penalty[["afs", "naive"]]
+
+
+def test_same_seed_gives_the_same_results_whatever_the_jobs_and_chunks(quick, tmp_path):
+    subset = ["--quick", "--domains", "vase", "delivery", "--methods", "afs", "ri", "naive",
+              "--trials", "2", "--stopping", "budget", "kld", "--clustering", "kmeans",
+              "--clusters", "3", "--utility", "paper"]
+    assert _simulate(tmp_path / "a", *subset, "--jobs", "1") == 0
+    assert _simulate(tmp_path / "b", *subset, "--jobs", "2", "--trials-per-task", "1") == 0
+    a, b = _results(tmp_path / "a"), _results(tmp_path / "b")
+    pd.testing.assert_frame_equal(a, b)
+    # A subset of the quick run reproduces the quick run's rows for those trials.
+    full = _results(quick)
+    keys = ["domain", "method", "variant", "budget", "trial"]
+    same = full.merge(a[keys], on=keys).sort_values(keys).reset_index(drop=True)
+    pd.testing.assert_frame_equal(same, a.sort_values(keys).reset_index(drop=True))
+    assert _simulate(tmp_path / "c", *subset, "--seed", "1") == 0
+    assert not _results(tmp_path / "c").equals(a)
+
+
+@pytest.mark.parametrize(("options", "named"), [
+    (["--domains", "mars"], "--domains"),
+    (["--methods", "afs", "magic"], "--methods"),
+    (["--budgets", "100", "0"], "--budgets"),
+    (["--budgets", "-5"], "--budgets"),
+    (["--trials", "0"], "--trials"),
+    (["--clustering", "dbscan"], "--clustering"),
+    (["--stopping", "never"], "--stopping"),
+    (["--jobs", "0"], "--jobs"),
+    (["--preferences", "{bad}"], "--preferences"),
+    (["--preferences", "{missing}"], "--preferences"),
+    (["--preferences", "{no_dam}"], "--preferences"),
+])
+def test_a_bad_option_ends_with_one_line_naming_it_and_writes_nothing(options, named, tmp_path,
+                                                                      capsys):
+    files = {"bad": tmp_path / "bad.yaml", "missing": tmp_path / "missing.yaml",
+             "no_dam": tmp_path / "no_dam.json"}
+    files["bad"].write_text("psi: {approval: 2.0}\ncost: {approval: 1}\n")
+    files["no_dam"].write_text(json.dumps({"psi": {"approval": 0.5}, "cost": {"approval": 2}}))
+    options = [o.format(**files) for o in options]
+    before = set(tmp_path.iterdir())
+    out = tmp_path / "runs" / "out"
+    assert _simulate(out, *options) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("afs-study simulate: error: " + named)
+    assert set(tmp_path.iterdir()) == before  # no output directory, not even its parent
+
+
+def test_an_existing_output_directory_is_refused(tmp_path, capsys):
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "keep.txt").write_text("x")
+    assert _simulate(tmp_path / "out", "--quick", "--domains", "vase") == 2
+    assert "--out" in capsys.readouterr().err
+    assert [p.name for p in (tmp_path / "out").iterdir()] == ["keep.txt"]
+
+
+@pytest.mark.parametrize("backend", ["threading", "multiprocessing"])
+def test_other_joblib_backends_give_the_same_rows(backend):
+    from dataclasses import replace
+
+    from joblib import parallel_config
+
+    from app.experiments.runner import run_experiment
+    from app.experiments.spec import spec_from_options
+
+    spec = spec_from_options({"domains": ["vase"], "methods": ["afs", "naive"], "trials": 2,
+                              "budgets": [40, 80], "jobs": 2, "episodes": 20})
+
+    def rows(output):
+        return [{k: v for k, v in r.items() if k not in TIME_COLUMNS} for r in output.rows]
+
+    expected = rows(run_experiment(replace(spec, jobs=1), progress=False))
+    with parallel_config(backend=backend):  # multiprocessing returns all at the end, as Ray's
+        assert rows(run_experiment(spec, progress=False)) == expected
