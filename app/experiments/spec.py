@@ -260,8 +260,8 @@ def _preferences(path: str | Path | None, domains: Sequence[str],
     else:
         try:
             model = PreferenceModel.from_file(path)
-        except ValueError as exc:
-            raise ValueError(f"--preferences: {exc}") from None
+        except ValueError as exc:  # one line, also for a YAML parser's multi-line message
+            raise ValueError(f"--preferences: {' '.join(str(exc).split())}") from None
         chosen = {d: model for d in domains}
     fixed = StrategyOptions().fixed_format
     if "afs_fixed_dam" in methods:

@@ -109,11 +109,13 @@ def test_same_seed_gives_the_same_results_whatever_the_jobs_and_chunks(quick, tm
     (["--preferences", "{bad}"], "--preferences"),
     (["--preferences", "{missing}"], "--preferences"),
     (["--preferences", "{no_dam}"], "--preferences"),
+    (["--preferences", "{broken}"], "--preferences"),
 ])
 def test_a_bad_option_ends_with_one_line_naming_it_and_writes_nothing(options, named, tmp_path,
                                                                       capsys):
     files = {"bad": tmp_path / "bad.yaml", "missing": tmp_path / "missing.yaml",
-             "no_dam": tmp_path / "no_dam.json"}
+             "no_dam": tmp_path / "no_dam.json", "broken": tmp_path / "broken.yaml"}
+    files["broken"].write_text("psi: [0.5\ncost: {approval: 2}\n")
     files["bad"].write_text("psi: {approval: 2.0}\ncost: {approval: 1}\n")
     files["no_dam"].write_text(json.dumps({"psi": {"approval": 0.5}, "cost": {"approval": 2}}))
     options = [o.format(**files) for o in options]
