@@ -22,7 +22,6 @@ import numpy as np
 
 from app.afs.domains.base import TabularMDP
 from app.afs.formats import AnswerError, Query, get_format
-from app.afs.labels import PENALTY
 from app.afs.nse_model import ModelCache
 from app.afs.planning import evaluate_policy, plan
 from app.afs.preferences import PreferenceModel
@@ -374,7 +373,7 @@ def _finish_training(ctx: SessionContext, state: dict[str, Any], records: list[d
 
 def _condition_result(ctx: SessionContext, learner, stage: Stage, seed: int) -> dict[str, Any]:
     """The learned policy on the true NSE penalty (the paper's H1 measure) and its rollout."""
-    policy = plan(ctx.mdp, PENALTY[learner.q]).policy
+    policy = learner.policy()  # planned once on theta1 R_T + theta2 R_hat_N, and cached
     evaluation = evaluate_policy(ctx.mdp, policy, np.random.default_rng(seed), n_episodes=100)
     return {"condition": stage.condition, "order_position": stage.context["position"],
             "strategy": learner.strategy, **evaluation.to_dict(),
