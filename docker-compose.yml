@@ -24,6 +24,8 @@ services:
       AFS_DATABASE_URL: postgresql+psycopg://afs:afs@db:5432/afs_study
       AFS_BASE_URL: http://localhost:8000
       # AFS_ADMIN_TOKEN: change-me
+      # Server processes: two per CPU core by default on PostgreSQL.
+      # AFS_WORKERS: "4"
     ports:
       - "8000:8000"
     volumes:

@@ -9,6 +9,7 @@ from fastapi.staticfiles import StaticFiles
 
 from app.api.routes import admin, clips, console, join, pages, session, studies
 from app.api.service import Runtime
+from app.api.timing import ServerTimingMiddleware
 from app.config import get_settings
 from app.db.session import make_engine, session_factory
 from app.render import ClipCache
@@ -37,6 +38,7 @@ def create_app(database_url: str, admin_token: str,
     app.include_router(admin.router)
     app.include_router(console.router)
     console.mount_static(app)
+    app.add_middleware(ServerTimingMiddleware)
 
     @app.get("/healthz", include_in_schema=False)
     def health() -> dict[str, str]:

@@ -16,6 +16,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--database-url", default=None,
                         help="SQLAlchemy URL; default: SQLite file var/afs-study.db "
                              "(or AFS_DATABASE_URL)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="server processes (AFS_WORKERS); default 1 on SQLite, two per CPU "
+                             "core on PostgreSQL")
     parser.add_argument("--no-demo", action="store_true",
                         help="do not create the demo study on an empty database")
     parser.set_defaults(run=run)
@@ -36,6 +39,7 @@ def run(args: argparse.Namespace) -> int:
         host = "127.0.0.1" if args.host in ("0.0.0.0", "::") else args.host
         settings.base_url = f"http://{host}:{args.port}"
     url = settings.resolved_database_url()
+    workers = worker_count(args.workers, url)
     token, generated = settings.resolved_admin_token()
     run_migrations(url)
     app = create_app(url, token, settings.base_url)
@@ -53,5 +57,39 @@ def run(args: argparse.Namespace) -> int:
     where = f" generated and saved in {settings.data_dir / 'admin_token'}" if generated else ""
     print(f"Experimenter console: {settings.base_url}/console (admin token{where}: {token})")
     print(f"Experimenter API:     {settings.base_url}/docs  (Authorization: Bearer <token>)")
-    uvicorn.run(app, host=args.host, port=args.port, log_level="info")
+    print(f"Server processes:     {workers}")
+    app.state.engine.dispose()
+    # The workers build their own app from the same settings (app.api.asgi).
+    os.environ.update(AFS_DATABASE_URL=url, AFS_ADMIN_TOKEN=token,
+                      AFS_BASE_URL=settings.base_url, AFS_DATA_DIR=str(settings.data_dir),
+                      AFS_SUPERVISOR_PID=str(os.getpid()) if workers > 1 else "")
+    uvicorn.run("app.api.asgi:app_from_settings", factory=True, host=args.host,
+                port=args.port, workers=workers, log_level="info")
     return 0
+
+
+def worker_count(requested: int | None, database_url: str) -> int:
+    """How many server processes: ``--workers``, else ``AFS_WORKERS``, else by database.
+
+    On PostgreSQL, two per core: a request spends part of its time waiting on the database, and
+    a learner retraining holds its process's interpreter lock, so with one process a plain step
+    waits behind every retrain (20 participants: p95 about 50 ms with one process, 27 ms with
+    four; ``benchmarks/api_load.py``). SQLite gets one: a participant's requests are serialised
+    by a lock inside the process, and SQLite has no row lock to do it across processes.
+    """
+    if requested is None:
+        env = os.environ.get("AFS_WORKERS")
+        if env:
+            try:
+                requested = int(env)
+            except ValueError:
+                raise ValueError(f"AFS_WORKERS must be a whole number, not {env!r}") from None
+    sqlite = database_url.startswith("sqlite")
+    if requested is None:
+        return 1 if sqlite else 2 * (os.cpu_count() or 1)
+    if requested < 1:
+        raise ValueError(f"--workers must be at least 1, not {requested}")
+    if requested > 1 and sqlite:
+        raise ValueError("more than one server process needs PostgreSQL "
+                         "(--database-url postgresql://...)")
+    return requested

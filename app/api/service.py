@@ -61,6 +61,11 @@ class Runtime:
                 self._contexts[study.id] = ctx
             return ctx
 
+    def participant_context(self, participant: Participant) -> SessionContext:
+        """The context of ``participant``'s study, loading the study row only on first use."""
+        ctx = self._contexts.get(participant.study_id)  # a plain dict read (atomic under the GIL)
+        return ctx if ctx is not None else self.context(participant.study)
+
     def participant_lock(self, token: str) -> threading.Lock:
         """Serialises one participant's requests within this process (SQLite has no row lock)."""
         with self._guard:
@@ -179,7 +184,7 @@ def _participant(session: Session, token: str, lock: bool = False) -> Participan
 
 def get_step(session: Session, runtime: Runtime, token: str) -> dict[str, Any]:
     participant = _participant(session, token)
-    return current_step(runtime.context(participant.study), participant.state)
+    return current_step(runtime.participant_context(participant), participant.state)
 
 
 def post_step(session: Session, runtime: Runtime, token: str, step_id: int,
@@ -189,7 +194,7 @@ def post_step(session: Session, runtime: Runtime, token: str, step_id: int,
         participant = _participant(session, token, lock=True)
         if participant.status in ("withdrawn", "paused"):
             raise GoneError(f"this session is {participant.status}")
-        ctx = runtime.context(participant.study)
+        ctx = runtime.participant_context(participant)
         stamp = now()
         outcome = answer_step(ctx, participant.state, step_id, body, stamp.isoformat())
         if outcome.duplicate:

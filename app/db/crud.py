@@ -6,7 +6,7 @@ from collections.abc import Iterable, Mapping
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import func, select
+from sqlalchemy import func, insert, select
 from sqlalchemy.orm import Session
 
 from app.db.models import (
@@ -100,31 +100,39 @@ def save_answer(session: Session, *, participant: Participant, state: Mapping[st
     if completed:
         participant.status = "completed"
     step_id = int(state["step_id"]) - 1
+    by_table: dict[type, list[dict[str, Any]]] = {}
     for record in records:
-        session.add(_record_row(participant.id, step_id, record))
+        model, values = _record_values(participant.id, step_id, record)
+        by_table.setdefault(model, []).append(values)
+    # One multi-row INSERT per table, without the unit of work's per-object bookkeeping: an
+    # answer writes up to a dozen rows and needs none of them back.
+    for model, values in by_table.items():
+        session.execute(insert(model), values)
     session.commit()
 
 
-def _record_row(participant_id: int, step_id: int, record: Mapping[str, Any]):
-    """Map a step-machine record (a dict with a ``table`` key) onto its model."""
+def _record_values(participant_id: int, step_id: int,
+                   record: Mapping[str, Any]) -> tuple[type, dict[str, Any]]:
+    """Map a step-machine record (a dict with a ``table`` key) onto its model's columns."""
     data = {k: v for k, v in record.items() if k != "table"}
     model = RECORD_TABLES[record["table"]]
     common = {"participant_id": participant_id, "phase": data.pop("phase", None),
               "condition": data.pop("condition", None),
               "order_position": data.pop("order_position", None)}
     if model is Iteration:
-        return Iteration(**common, t=data.pop("t"), format=data.pop("format"),
-                         received=data.pop("received"), budget=data.pop("budget"), detail=data)
+        return model, {**common, "t": data.pop("t"), "format": data.pop("format"),
+                       "received": data.pop("received"), "budget": data.pop("budget"),
+                       "detail": data}
     if model is ConditionResult:
         keep = {k: data.pop(k) for k in ("strategy", "mean_penalty", "mean_mild",
                                          "mean_severe", "mean_cost", "budget_used",
                                          "iterations", "queries")}
-        return ConditionResult(**common, **keep, detail=data)
+        return model, {**common, **keep, "detail": data}
     if model is QuestionnaireAnswer:
         data["timing"] = data.pop("when", None)
     if model in (Response, QuestionnaireAnswer):
         data.setdefault("step_id", step_id)
-    return model(**common, **data)
+    return model, {**common, **data}
 
 
 def set_status(session: Session, *, participant: Participant, status: str) -> None:

@@ -53,8 +53,17 @@ class Server:
         raise RuntimeError(f"server did not start: {self.process.stderr.read().decode()}")
 
     def kill(self) -> None:
+        """SIGKILL, as a crash would; its worker processes (PostgreSQL) must die with it."""
         self.process.send_signal(signal.SIGKILL)
         self.process.wait(timeout=10)
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline:
+            try:
+                httpx.get(f"{self.url}/healthz", timeout=1)
+            except httpx.TransportError:
+                return
+            time.sleep(0.1)
+        raise AssertionError("the killed server still answers: a worker outlived it")
 
 
 def _outcome(client, study_id: int) -> dict:

@@ -11,6 +11,7 @@ clip that is not cached (the cache was cleared since) renders it, as a fallback.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 from fastapi import APIRouter, HTTPException, Request, status
@@ -43,6 +44,9 @@ def clip_url_factory(cache: ClipCache) -> Callable[[Study], Callable[[Any, str],
     def for_study(study: Study) -> Callable[[Any, str], str | None]:
         study_id = study.id
         mdp = protocol_from_dict(study.protocol, source=study.protocol_name).domain.load()
+        # Where each move clip's file would be: working it out hashes the scene, far dearer
+        # than the stat that then says whether the clip has been rendered.
+        paths: dict[tuple[int, str], Path] = {}
 
         def url(state: Any, action: str) -> str | None:
             if action == "rollout":
@@ -54,10 +58,10 @@ def clip_url_factory(cache: ClipCache) -> Callable[[Study], Callable[[Any, str],
                     cache.lookup(mdp, ClipRequest((s,))) is not None for s in steps)
                 path = "-".join(f"{s.state}.{s.action}.{s.next_state}" for s in steps)
                 return f"/clips/{study_id}/rollout/{path}.gif" if ready else None
-            request = ClipRequest.move(mdp, int(state), action)
-            if cache.lookup(mdp, request) is None:
-                return None
-            return f"/clips/{study_id}/{int(state)}/{action}.gif"
+            key = (int(state), action)
+            if key not in paths:
+                paths[key] = cache.path(mdp, ClipRequest.move(mdp, key[0], action))
+            return f"/clips/{study_id}/{key[0]}/{action}.gif" if paths[key].is_file() else None
 
         return url
 

@@ -42,7 +42,7 @@ def participant_page(token: str, request: Request, db: SessionDep,
         return templates.TemplateResponse(request, "participant_missing.html", {},
                                           status_code=status.HTTP_404_NOT_FOUND,
                                           headers=_PRIVATE)
-    ctx = runtime.context(participant.study)
+    ctx = runtime.participant_context(participant)
     page: dict[str, Any] = {
         "step_url": f"/api/session/{token}/step",
         "title": ctx.protocol.title,
