@@ -35,7 +35,7 @@ def warm_up(app: FastAPI) -> None:
 
     What is loaded by now (libraries, domains: ~270k objects) lives as long as the worker.
     Frozen, it is no longer walked by the cyclic garbage collector's full passes, each of which
-    otherwise takes 100-250 ms here and stalls every request of the worker while it runs.
+    otherwise takes 110-280 ms here and stalls every request of the worker while it runs.
     """
     runtime = app.state.runtime
     with app.state.session_factory() as session:

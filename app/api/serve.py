@@ -73,9 +73,10 @@ def worker_count(requested: int | None, database_url: str) -> int:
 
     On PostgreSQL, two per core: a request spends part of its time waiting on the database, and
     a learner retraining holds its process's interpreter lock, so with one process a plain step
-    waits behind every retrain (20 participants: p95 about 50 ms with one process, 27 ms with
-    four; ``benchmarks/api_load.py``). SQLite gets one: a participant's requests are serialised
-    by a lock inside the process, and SQLite has no row lock to do it across processes.
+    waits behind every retrain (``benchmarks/api_load.py``, 20 participants, 2 cores: plain
+    steps' p95 54-56 ms with one process, 40-47 ms with four). SQLite gets one: a participant's
+    requests are serialised by a lock inside the process, and SQLite has no row lock to do it
+    across processes.
     """
     if requested is None:
         env = os.environ.get("AFS_WORKERS")
