@@ -3,7 +3,7 @@
 ``app.afs.formats`` parses raw answers (the study server's JSON contract: action *names*,
 label *names*) into these once; ``labels`` of a format turns them into (state, action, label)
 triples. ``to_json`` gives the canonical JSON form (what is stored and exported) and
-``Answer.from_json`` reads it back without validating again (it was valid when stored).
+``FeedbackFormat.load_answer`` reads it back without validating again (it was valid when stored).
 
 JSON forms per kind:
 
@@ -24,15 +24,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
 from app.afs.domains.base import TabularMDP
 from app.afs.labels import LABEL_NAMES, Label, label_from_name
-
-if TYPE_CHECKING:
-    from app.afs.formats import Query
+from app.afs.query import Query
 
 #: How an unresolved "about the same" becomes labels (see :func:`resolve_tie`).
 TIE_RULES = ("none", "random")
@@ -59,13 +57,6 @@ class Answer:
     @classmethod
     def load(cls, data: Mapping[str, Any], mdp: TabularMDP) -> Answer:
         raise NotImplementedError
-
-    @staticmethod
-    def from_json(fmt: str, data: Mapping[str, Any], mdp: TabularMDP) -> Answer:
-        """The typed answer a canonical ``to_json`` dict of format ``fmt`` stands for."""
-        from app.afs.formats import get_format
-
-        return ANSWER_TYPES[get_format(fmt).answer_kind].load(data, mdp)
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,6 @@ they are. A query offers the valid actions of its state, or only those that move
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -37,41 +36,16 @@ from app.afs.answers import (
 from app.afs.domains.base import TabularMDP
 from app.afs.labels import LABEL_NAMES, Label, label_from_name
 from app.afs.planning import Plan
+from app.afs.query import Query
 
 __all__ = ["ANSWER_TYPES", "Answer", "AnswerError", "ApprovalAnswer", "CorrectionAnswer",
            "DemonstrationAnswer", "FORMATS", "FORMAT_NAMES", "FeedbackFormat", "LabelAnswer",
            "QUERY_ACTIONS", "Query", "RankingAnswer", "TIE_RULES", "get_format",
-           "offered_actions", "resolve_tie"]
+           "offered_actions", "option_index", "resolve_tie"]
 
 LabelTriple = tuple[int, int, Label]
 #: Which actions a query may offer (see :func:`offered_actions`).
 QUERY_ACTIONS = ("moving", "all")
-
-
-@dataclass(frozen=True)
-class Query:
-    """One question to the human about one critical state.
-
-    ``action`` is the robot's action where the format has one (the action to approve, the
-    policy's action to correct, or, for DAM, the policy action the demonstration is compared
-    with; DAM does not show it). ``options`` are the actions the person may choose from.
-    """
-
-    format: str
-    state: int
-    action: int | None
-    options: tuple[int, ...]
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"format": self.format, "state": self.state, "action": self.action,
-                "options": list(self.options)}
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> Query:
-        action = data["action"]
-        return cls(format=data["format"], state=int(data["state"]),
-                   action=None if action is None else int(action),
-                   options=tuple(int(a) for a in data["options"]))
 
 
 def offered_actions(mdp: TabularMDP, state: int, actions: str = "moving") -> np.ndarray:
@@ -112,8 +86,6 @@ class FeedbackFormat:
     title: str = ""
     #: Which :class:`Answer` subclass this format's answers are.
     answer_kind: str = ""
-    #: The keys of this format's JSON answer (for the web contract).
-    answer_keys: tuple[str, ...] = ()
     #: Whether the query shows the robot's own action to the person.
     shows_robot_action: bool = True
 
@@ -140,7 +112,11 @@ class FeedbackFormat:
 
     def parse_answer(self, query: Query, answer: Mapping[str, Any] | Answer,
                      mdp: TabularMDP) -> Answer:
-        """Validate a raw answer once and return it typed (an :class:`Answer` passes through).
+        """An answer as this format's typed :class:`Answer`, normalised (:meth:`normalize`).
+
+        A typed answer (what the study server's body models build, with :func:`option_index`)
+        is only checked to be of this format's kind. A mapping is the engine's own JSON
+        contract (the simulated human's answers): its fields are checked here, once.
 
         Raises
         ------
@@ -151,10 +127,18 @@ class FeedbackFormat:
             if answer.kind != self.answer_kind:
                 raise AnswerError("answer", f"a {answer.kind} answer does not answer a "
                                             f"{self.name} query")
-            return answer
+            return self.normalize(query, answer)
         if not isinstance(answer, Mapping):
             raise AnswerError("answer", "must be an object")
-        return self._parse(query, answer, mdp)
+        return self.normalize(query, self._parse(query, answer, mdp))
+
+    def normalize(self, query: Query, answer: Answer) -> Answer:
+        """The one form of an answer that can be given two ways (by default, itself)."""
+        return answer
+
+    def load_answer(self, data: Mapping[str, Any], mdp: TabularMDP) -> Answer:
+        """The typed answer a stored ``Answer.to_json`` dict stands for (valid when stored)."""
+        return ANSWER_TYPES[self.answer_kind].load(data, mdp)
 
     def labels(self, query: Query, answer: Mapping[str, Any] | Answer,
                mdp: TabularMDP) -> list[LabelTriple]:
@@ -183,10 +167,7 @@ class FeedbackFormat:
         value = FeedbackFormat._require(answer, field)
         if not isinstance(value, str):
             raise AnswerError(field, "must be an action name")
-        allowed = [mdp.action_names[a] for a in query.options]
-        if value not in allowed:
-            raise AnswerError(field, f"{value!r} is not one of the options {allowed}")
-        return mdp.action_index(value)
+        return option_index(query, mdp, field, value)
 
     @staticmethod
     def _label(answer: Mapping[str, Any], field: str,
@@ -207,6 +188,14 @@ class FeedbackFormat:
     def _flag(answer: Mapping[str, Any], field: str) -> bool:
         """An optional true/false key (false when absent)."""
         return field in answer and FeedbackFormat._bool(answer, field)
+
+
+def option_index(query: Query, mdp: TabularMDP, field: str, name: str) -> int:
+    """The index of the action called ``name``, which must be one of the query's options."""
+    allowed = [mdp.action_names[a] for a in query.options]
+    if name not in allowed:
+        raise AnswerError(field, f"{name!r} is not one of the options {allowed}")
+    return mdp.action_index(name)
 
 
 def _robot_action(state: int, policy: np.ndarray | Plan, options: np.ndarray) -> int:
@@ -234,7 +223,7 @@ class _ApprovalQueries(FeedbackFormat):
 
 
 class Approval(_ApprovalQueries):
-    name, title, answer_kind, answer_keys = "approval", "Approval", "approval", ("approve",)
+    name, title, answer_kind = "approval", "Approval", "approval"
 
     def _parse(self, query, answer, mdp):
         return ApprovalAnswer(self._bool(answer, "approve"))
@@ -246,7 +235,7 @@ class Approval(_ApprovalQueries):
 
 class AnnotatedApproval(_ApprovalQueries):
     name, title = "annotated_approval", "Annotated Approval"
-    answer_kind, answer_keys = "label", ("label",)
+    answer_kind = "label"
 
     def _parse(self, query, answer, mdp):
         return LabelAnswer(self._label(answer, "label"))
@@ -264,32 +253,28 @@ class Correction(FeedbackFormat):
     """
 
     name, title, answer_kind = "correction", "Correction", "correction"
-    answer_keys = ("accept", "correction", "least_harmful")
 
     def _query(self, state, mdp, policy, rng, options):
         return Query(self.name, state, _robot_action(state, policy, options),
                      tuple(int(a) for a in options))
 
     def _parse(self, query, answer, mdp):
-        correction = self._correction(query, answer, mdp)
-        if correction is None:
-            return CorrectionAnswer(None)
-        return CorrectionAnswer(correction, least_harmful=self._flag(answer, "least_harmful"))
-
-    def _correction(self, query, answer, mdp) -> int | None:
-        """The corrected action, or None for an accepted one.
-
-        Correcting to the robot's own action is accepting it, unless the answer says it is only
-        the least harmful of actions that all have an NSE.
-        """
         if answer.get("accept") is True and "correction" not in answer:
-            return None
+            return CorrectionAnswer(None)
         if "accept" in answer and answer["accept"] is not True:
             raise AnswerError("accept", "must be true (send a correction to reject the action)")
-        correction = self._action(answer, "correction", query, mdp)
-        if correction == query.action and not self._flag(answer, "least_harmful"):
-            return None
-        return correction
+        return CorrectionAnswer(self._action(answer, "correction", query, mdp),
+                                self._severity(answer), self._flag(answer, "least_harmful"))
+
+    def _severity(self, answer: Mapping[str, Any]) -> Label | None:
+        return None
+
+    def normalize(self, query, answer):
+        """Correcting to the robot's own action is accepting it, unless the answer says it is
+        only the least harmful of actions that all have an NSE."""
+        if answer.correction == query.action and not answer.least_harmful:
+            return CorrectionAnswer(None)
+        return answer
 
     def _labels(self, query, answer, mdp):
         if answer.correction is None:
@@ -308,15 +293,9 @@ class AnnotatedCorrection(Correction):
     """Correction plus the severity of the robot's unacceptable action."""
 
     name, title = "annotated_correction", "Annotated Correction"
-    answer_keys = ("accept", "correction", "severity", "least_harmful")
 
-    def _parse(self, query, answer, mdp):
-        correction = self._correction(query, answer, mdp)
-        if correction is None:
-            return CorrectionAnswer(None)
-        return CorrectionAnswer(correction,
-                                self._label(answer, "severity", allowed=LABEL_NAMES[1:]),
-                                self._flag(answer, "least_harmful"))
+    def _severity(self, answer):
+        return self._label(answer, "severity", allowed=LABEL_NAMES[1:])
 
     def _labels(self, query, answer, mdp):
         if answer.correction is None:
@@ -335,7 +314,6 @@ class Ranking(FeedbackFormat):
     """
 
     name, title, answer_kind = "ranking", "Ranking", "ranking"
-    answer_keys = ("preferred", "tie", "tie_break")
     shows_robot_action = False
 
     def _query(self, state, mdp, policy, rng, options):
@@ -366,7 +344,7 @@ class DemoActionMismatch(FeedbackFormat):
     """
 
     name, title = "dam", "Demo-Action Mismatch"
-    answer_kind, answer_keys = "demonstration", ("demonstration", "least_harmful")
+    answer_kind = "demonstration"
     shows_robot_action = False
 
     def _query(self, state, mdp, policy, rng, options):

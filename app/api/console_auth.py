@@ -16,7 +16,7 @@ from datetime import timedelta
 from fastapi import Request
 from sqlalchemy.orm import Session
 
-from app.api.service import now
+from app.api.runtime import now
 from app.db import crud
 
 #: A session id as the cookie holds it is 43 characters; anything much longer is not one.

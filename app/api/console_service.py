@@ -19,7 +19,7 @@ from app.analysis.exports import EXPORT_NAMES, StudyExport, to_csv
 from app.analysis.inclusion import Inclusion
 from app.analysis.options import DEFAULT_POSTHOC
 from app.analysis.private import PRIVATE_EXPORT, private_participants
-from app.api.service import Runtime, iso
+from app.api.runtime import Runtime, iso
 from app.db import crud
 from app.db.models import Participant, Study
 from app.study.errors import ConflictError, NotFoundError

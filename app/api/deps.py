@@ -11,7 +11,8 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
 from app.api import console_auth
-from app.api.service import Runtime, get_study
+from app.api.runtime import Runtime
+from app.api.service import get_study
 from app.db.models import Study
 
 

@@ -25,6 +25,7 @@ from app.study.errors import (
     Problem,
     StaleStepError,
     StudyError,
+    problems_of,
 )
 from app.study.protocol import ProtocolError
 from app.study.protocol_source import split_problem
@@ -115,9 +116,7 @@ def _protocol_error(request: Request, exc: ProtocolError) -> JSONResponse:
 
 
 def _request_validation(request: Request, exc: RequestValidationError) -> JSONResponse:
-    problems = [Problem(tuple(e["loc"]), e["msg"].removeprefix("Value error, "), e["type"])
-                for e in exc.errors()]
-    return _invalid(problems)
+    return _invalid(problems_of(exc.errors()))
 
 
 def _http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:

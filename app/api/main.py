@@ -27,12 +27,12 @@ from app.api.routes import (
     session,
     studies,
 )
-from app.api.service import Runtime
+from app.api.runtime import Runtime
 from app.api.timing import ServerTimingMiddleware
 from app.config import Settings, get_settings
 from app.db.session import make_engine, session_factory
 from app.render import ClipCache
-from app.study.answers import ANSWER_MODELS
+from app.study.bodies import ANSWER_MODELS
 from app.study.protocol import Protocol
 
 ROUTERS = (session, join, protocols, studies, participants, exports, analysis, clips, pages,

@@ -18,10 +18,9 @@ from typing import Any
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from app.api import service
-from app.api.service import Runtime, iso, now
+from app.api.runtime import Runtime, iso, now
 from app.db import crud
-from app.db.models import Participant, ProtocolVersion, Study
+from app.db.models import ProtocolVersion
 from app.study.errors import NotFoundError
 from app.study.protocol import Protocol, list_protocols, load_protocol, protocol_path
 from app.study.protocol_source import read_protocol_text
@@ -88,16 +87,6 @@ def document(session: Session, runtime: Runtime, ref: str) -> dict[str, Any]:
     head = (stored_summary(found.row) if found.row is not None
             else {"id": ref, "kind": "shipped", "name": ref, **summary(found.protocol)})
     return {**head, "text": found.text, "protocol": found.protocol.model_dump(mode="json")}
-
-
-def preview(session: Session, runtime: Runtime, ref: str) -> tuple[Study, Participant]:
-    """A new test participant in the protocol's preview study (made on the first preview, and
-    again when a protocol file has changed since)."""
-    found = resolve(session, runtime, ref)
-    study = crud.get_preview_study(session, found.ref)
-    if study is None or study.protocol != found.protocol.model_dump(mode="json"):
-        study = service.create_study(session, runtime, ref, preview=True)
-    return study, service.add_participants(session, runtime, study, label="preview")[0]
 
 
 def check(text: str, json_body: bool = False) -> Protocol:

@@ -1,5 +1,5 @@
 """Request and response bodies of the experimenter API (the participant's step contract is in
-``app.study.steps`` and ``app.study.answers``)."""
+``app.study.steps`` and ``app.study.bodies``)."""
 
 from __future__ import annotations
 

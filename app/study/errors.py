@@ -16,8 +16,9 @@ The engine's ``AnswerError`` (an answer that does not fit its query) is a 422 to
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 
 class StudyError(Exception):
@@ -77,3 +78,20 @@ class InvalidError(StudyError, ValueError):
         """One problem at a dotted ``field`` path inside the body (or the query, the path)."""
         inner = tuple(field.split(".")) if field and field != where else ()
         return cls([Problem((where, *inner), message, type)])
+
+
+def problem_message(error: Mapping[str, Any]) -> str:
+    """The sentence for one pydantic error (the one translation of pydantic's wording: answer
+    bodies, request parameters and protocols all read alike)."""
+    if error["type"] == "extra_forbidden":
+        return "is not a field here (not permitted)"
+    if error["type"] == "missing":
+        return "is required"
+    return str(error["msg"]).removeprefix("Value error, ")
+
+
+def problems_of(errors: Iterable[Mapping[str, Any]], where: str | None = None) -> list[Problem]:
+    """Pydantic's errors as problems, each at ``(where, *loc)`` (``loc`` alone when ``where``
+    is None: a request's errors already start with body, query or path)."""
+    prefix = () if where is None else (where,)
+    return [Problem((*prefix, *e["loc"]), problem_message(e), e["type"]) for e in errors]

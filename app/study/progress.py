@@ -14,9 +14,9 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from app.afs.learner import SavedLearner
 from app.study.context import SessionContext
 from app.study.protocol import ConditionSpec
+from app.study.stages.learning import saved_learner
 
 #: The effort rating C(f) assumed before a participant has given theirs: the harmonic mean of
 #: the 1-7 scale, so that B / C is the expected number of rounds when any rating is as likely.
@@ -38,7 +38,7 @@ def total_steps(ctx: SessionContext, state: Mapping[str, Any]) -> int:
         per_round = _queries_per_round(ctx, condition)
         saved = state["learners"].get(stage.condition)
         if i == state["stage"] and saved is not None:
-            learner = SavedLearner.from_state(saved)
+            learner = saved_learner(saved)
             pending = len(learner.pending.queries) if learner.pending else 0
             left = pending - len(state["batch_answers"])
             budget = learner.remaining_budget - (costs[learner.pending.format]

@@ -46,6 +46,7 @@ from app.afs.memo import memoised
 from app.afs.strategies import STRATEGY_NAMES, StrategyOptions
 from app.resources import resource_dir
 from app.study.counterbalance import condition_orders
+from app.study.errors import problem_message
 from app.study.questionnaires import PLACEMENT, QUESTIONNAIRE_IDS
 from app.study.wording import TUTORIALS
 
@@ -530,7 +531,7 @@ def _pydantic_problems(exc: ValidationError) -> list[str]:
     problems = []
     for error in exc.errors(include_url=False):
         path = ".".join(str(part) for part in error["loc"]) or "protocol"
-        message = error["msg"].removeprefix("Value error, ")
+        message = problem_message(error)
         value = error.get("input")
         if error["type"] not in ("missing", "extra_forbidden", "value_error") and not isinstance(
                 value, Mapping | list) and len(repr(value)) <= 60:

@@ -33,7 +33,6 @@ import hashlib
 import json
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from datetime import UTC, datetime
 from typing import Any
 
 import numpy as np
@@ -41,7 +40,7 @@ import numpy as np
 from app.afs.domains.base import TabularMDP
 from app.afs.formats import Query, get_format
 from app.afs.planning import primary_plan
-from app.study.answers import CLIENT_TIMING, MAX_CLIENT_TIME_MS, ClientTiming, validate
+from app.study.bodies import CLIENT_TIMING, ClientTiming, validate
 from app.study.context import SessionContext
 from app.study.errors import InvalidError, StaleStepError
 from app.study.plan import Stage
@@ -131,16 +130,17 @@ def answer_step(ctx: SessionContext, state: Mapping[str, Any], step_id: int, bod
         return Outcome(dict(state), current_step(ctx, state), duplicate=True)
     if step_id != state["step_id"]:
         raise StaleStepError(state["step_id"])
-    new = _copy_state(state)
-    stage = current_stage(ctx, new)
+    stage = current_stage(ctx, state)
     handler = STAGES[stage.kind]
-    turn = handler.answer(ctx, new, stage, dict(body))
+    answer = validate(handler.body_model(ctx, state, stage, body), body)  # the one validation
+    new = _copy_state(state)
+    turn = handler.answer(ctx, new, stage, answer)
     records: list[Record] = [StepRecord(
         phase=stage.phase, condition=stage.condition,
         order_position=stage.context.get("position"), step_id=step_id,
         kind=handler.step_kind, served_at=new["served_at"], answered_at=now,
-        client_time_ms=_client_time(body), client_shown_at=_client_clock(body, "shown"),
-        client_answered_at=_client_clock(body, "answered")), *turn.records]
+        client_time_ms=answer.time_on_step_ms(), client_shown_at=answer.shown_at(),
+        client_answered_at=answer.answered_at()), *turn.records]
     if turn.advance:
         new["stage"] += 1
         records += _enter_stage(ctx, new)
@@ -165,18 +165,6 @@ def _copy_state(state: Mapping[str, Any]) -> dict[str, Any]:
 def _digest(body: Mapping[str, Any]) -> str:
     canonical = {k: v for k, v in body.items() if k not in CLIENT_TIMING}
     return hashlib.sha256(json.dumps(canonical, sort_keys=True).encode()).hexdigest()[:32]
-
-
-def _client_time(body: Mapping[str, Any]) -> float | None:
-    """The client's own time on the step (already validated with the body's model)."""
-    value = body.get("client_time_ms")
-    return None if value is None else min(float(value), MAX_CLIENT_TIME_MS)
-
-
-def _client_clock(body: Mapping[str, Any], which: str) -> str | None:
-    """``client_<which>_ms`` (epoch ms, the participant's clock) as ISO 8601 UTC."""
-    value = body.get(f"client_{which}_ms")
-    return None if value is None else datetime.fromtimestamp(value / 1000, UTC).isoformat()
 
 
 def _enter_stage(ctx: SessionContext, state: dict[str, Any]) -> list[Record]:

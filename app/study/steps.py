@@ -2,7 +2,7 @@
 
 A step is one of the models below, told apart by ``kind``; the step machine builds them and the
 web layer declares them as its response models, so ``/openapi.json`` documents the whole
-contract. What a participant may post back is in :mod:`app.study.answers`.
+contract. What a participant may post back is in :mod:`app.study.bodies`.
 
 Domain-specific descriptions of a state (its features, what the arm carries, the obstacle in a
 cell) vary with the domain: :class:`StateView` and :class:`CellView` document the fields every

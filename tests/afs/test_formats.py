@@ -7,7 +7,6 @@ import pytest
 
 from app.afs.formats import (
     FORMAT_NAMES,
-    Answer,
     AnswerError,
     ApprovalAnswer,
     CorrectionAnswer,
@@ -137,7 +136,7 @@ def test_an_answer_is_parsed_once_into_a_typed_answer_that_round_trips(tiny_vase
     parsed = fmt.parse_answer(query, raw, tiny_vase)
     assert parsed == typed
     assert fmt.parse_answer(query, parsed, tiny_vase) is parsed  # typed answers pass through
-    assert Answer.from_json(name, parsed.to_json(tiny_vase), tiny_vase) == parsed
+    assert get_format(name).load_answer(parsed.to_json(tiny_vase), tiny_vase) == parsed
     assert fmt.labels(query, parsed, tiny_vase) == fmt.labels(query, raw, tiny_vase)
 
 
@@ -170,7 +169,7 @@ def test_ranking_tie_is_typed_and_writes_no_labels_until_resolved(tiny_vase):
              (0, ({1, 3} - {resolved.preferred}).pop(), Label.SEVERE)])
         stored = resolved.to_json(tiny_vase)
         assert stored == {"tie": True, "tie_break": tiny_vase.action_names[resolved.preferred]}
-        assert Answer.from_json("ranking", stored, tiny_vase) == resolved
+        assert get_format("ranking").load_answer(stored, tiny_vase) == resolved
         assert fmt.parse_answer(query, stored, tiny_vase) == resolved
         # Labels are a function of the typed answer: the same answer, the same labels.
         assert fmt.labels(query, resolved, tiny_vase) == fmt.labels(query, stored, tiny_vase)
@@ -233,7 +232,7 @@ def test_a_least_harmful_correction_is_not_labelled_acceptable(tiny_vase):
     assert answer == CorrectionAnswer(1, least_harmful=True)
     assert sorted(fmt.labels(query, answer, tiny_vase)) == [
         (s, 0, Label.SEVERE), (s, 2, Label.SEVERE), (s, 3, Label.SEVERE)]
-    assert Answer.from_json("correction", answer.to_json(tiny_vase), tiny_vase) == answer
+    assert get_format("correction").load_answer(answer.to_json(tiny_vase), tiny_vase) == answer
     # Naming the robot's own action as the least harmful is not an acceptance either.
     own = fmt.parse_answer(query, {"correction": "right", "least_harmful": True}, tiny_vase)
     assert own == CorrectionAnswer(3, least_harmful=True)

@@ -7,7 +7,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Depends, HTTPException, Path, Query, Request, status
 
-from app.api import protocol_service
+from app.api import protocol_service, service
 from app.api.deps import CurrentAdmin, RuntimeDep, SessionDep
 from app.api.errors import responses
 from app.api.schemas import (
@@ -99,6 +99,6 @@ def get_protocol(protocol_id: Ref, db: SessionDep, runtime: RuntimeDep) -> Proto
 def preview_protocol(protocol_id: Ref, db: SessionDep, runtime: RuntimeDep) -> Preview:
     """A test participant in the protocol's preview study: walk the study as a participant
     would, without a real study (nothing of it enters a real study's data)."""
-    study, participant = protocol_service.preview(db, runtime, protocol_id)
+    study, participant = service.preview(db, runtime, protocol_id)
     return Preview(study_id=study.id, participant_id=participant.id,
                    url=runtime.participant_url(participant))

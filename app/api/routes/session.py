@@ -14,7 +14,7 @@ from fastapi import APIRouter, Body, Path
 from app.api import service
 from app.api.deps import RuntimeDep, SessionDep
 from app.api.errors import responses
-from app.study.answers import ANSWER_MODELS
+from app.study.bodies import ANSWER_MODELS
 from app.study.steps import Step
 
 router = APIRouter(prefix="/api/session", tags=["participant"])

@@ -18,5 +18,5 @@ class DoneStage(StageKind):
         return DoneStep(**common, completion_url=completion.url, completion_code=completion.code,
                         redirect_after_seconds=redirect)
 
-    def answer(self, ctx, state, stage, body):
+    def body_model(self, ctx, state, stage, body):
         raise ConflictError("the session is complete; there is nothing to answer")

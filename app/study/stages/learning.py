@@ -8,6 +8,8 @@ evaluated on the true NSEs (the paper's H1 measure) and the session moves on.
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -18,7 +20,13 @@ from app.afs.preferences import PreferenceModel
 from app.afs.strategies import make_learner, restore_learner
 from app.study.records import ConditionResultRecord, IterationRecord
 from app.study.stages.base import StageKind, Turn
-from app.study.stages.query import parse_answer, query_view, response_record, stored_answer
+from app.study.stages.query import (
+    parse_answer,
+    query_body_model,
+    query_view,
+    response_record,
+    stored_answer,
+)
 from app.study.stages.rollout import rollout_of
 from app.study.steps import QueryStep
 
@@ -27,6 +35,30 @@ def condition_seed(state, stage) -> int:
     """The learner's seed: from the participant's seed and the condition's place in the order."""
     return int(np.random.SeedSequence([state["seed"], stage.context["position"]])
                .generate_state(1)[0])
+
+
+_last_read = threading.local()
+
+
+def saved_learner(saved: Mapping[str, Any]) -> SavedLearner:
+    """``SavedLearner.from_state(saved)``, read once per saved state a request handles.
+
+    A request reads the same learner state to validate the answer, to record it, to show the
+    next step and to estimate the progress; the state is never changed in place (a learner's
+    state is replaced whole), so the last one read in this thread is kept with its reading.
+    """
+    last = getattr(_last_read, "entry", None)
+    if last is not None and last[0] is saved:
+        return last[1]
+    reading = SavedLearner.from_state(saved)
+    _last_read.entry = (saved, reading)
+    return reading
+
+
+def pending_query(state: Mapping[str, Any], stage) -> tuple[Any, Any]:
+    """The learner's pending round and the query of it the participant is on."""
+    batch = saved_learner(state["learners"][stage.condition]).pending
+    return batch, batch.queries[len(state["batch_answers"])]
 
 
 class LearningStage(StageKind):
@@ -46,16 +78,17 @@ class LearningStage(StageKind):
         return []
 
     def view(self, ctx, state, stage, common):
-        batch = SavedLearner.from_state(state["learners"][stage.condition]).pending
-        query = batch.queries[len(state["batch_answers"])]
+        batch, query = pending_query(state, stage)
         return QueryStep(**common, query=query_view(ctx, query, skippable=True,
                                                     iteration=batch.iteration))
 
+    def body_model(self, ctx, state, stage, body):
+        return query_body_model(pending_query(state, stage)[1], body, skippable=True)
+
     def answer(self, ctx, state, stage, body):
         saved = state["learners"][stage.condition]
-        batch = SavedLearner.from_state(saved).pending
-        query = batch.queries[len(state["batch_answers"])]
-        answer = parse_answer(ctx, query, body, skippable=True, state=state)
+        batch, query = pending_query(state, stage)
+        answer = parse_answer(ctx, query, body, state)
         state["batch_answers"].append(None if answer is None else answer.to_json(ctx.mdp))
         position = stage.context["position"]
         turn = Turn([response_record(ctx, query, answer, stage, iteration=batch.iteration,

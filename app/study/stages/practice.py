@@ -8,7 +8,12 @@ from dataclasses import replace
 from app.afs.formats import Query
 from app.study.explain import judge
 from app.study.stages.base import StageKind, Turn
-from app.study.stages.query import parse_answer, query_view, response_record
+from app.study.stages.query import (
+    parse_answer,
+    query_body_model,
+    query_view,
+    response_record,
+)
 from app.study.steps import QueryStep
 
 
@@ -25,9 +30,13 @@ class PracticeStage(StageKind):
         return QueryStep(**common, query=query_view(ctx, practice_query(state, stage),
                                                     skippable))
 
+    def body_model(self, ctx, state, stage, body):
+        return query_body_model(practice_query(state, stage), body,
+                                ctx.protocol.training.skippable)
+
     def answer(self, ctx, state, stage, body):
         query = practice_query(state, stage)
-        answer = parse_answer(ctx, query, body, ctx.protocol.training.skippable, state=state)
+        answer = parse_answer(ctx, query, body, state)
         state["practice_answers"][stage.format].append(
             None if answer is None else answer.to_json(ctx.mdp))
         verdict = judge(ctx.mdp, query, answer, ctx.protocol.queries.about_the_same)

@@ -1,8 +1,9 @@
 """What practice and learning queries share: the query's view, and its answer parsed once.
 
-The body is validated against its format's model (``app.study.answers``), then the engine turns
-it into a typed ``Answer`` (action indices, labels; an action must be one of the query's
-options). That one object gives the labels and the stored record.
+The step machine validates the body once against its format's model (``app.study.bodies``,
+named by :func:`query_body_model`); the model turns itself into the engine's typed ``Answer``
+(action indices, labels; an action must be one of the query's options), and a tie is resolved
+here. That one object gives the labels, the stored answer and the record.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import numpy as np
 
 from app.afs.domains.base import TabularMDP
 from app.afs.formats import Answer, AnswerError, Query, get_format, resolve_tie
-from app.study.answers import FORMAT_BODIES, Skip, validate
+from app.study.bodies import FORMAT_BODIES, FormatBody, Skip
 from app.study.context import ClipLink, SessionContext
 from app.study.errors import InvalidError
 from app.study.plan import Stage
@@ -58,24 +59,31 @@ def _url(link: ClipLink | None) -> str | None:
     return link.url if link else None
 
 
-def parse_answer(ctx: SessionContext, query: Query, body: object, skippable: bool,
+def query_body_model(query: Query, body: Mapping[str, Any], skippable: bool
+                     ) -> type[FormatBody] | type[Skip]:
+    """The model of an answer to ``query``: a skip (where allowed) or its format's body."""
+    if "skip" in body:
+        if not skippable:
+            raise InvalidError.at("skip", "this query cannot be skipped")
+        return Skip
+    return FORMAT_BODIES[query.format]
+
+
+def parse_answer(ctx: SessionContext, query: Query, body: FormatBody | Skip,
                  state: Mapping[str, Any]) -> Answer | None:
-    """The posted body as a typed answer, or None for a skip; ``InvalidError`` otherwise.
+    """The validated body as a typed answer, or None for a skip; ``InvalidError`` otherwise.
 
     "About the same" is resolved here by the protocol's ``queries.tie_labels`` (with a
     generator of the participant's seed and the step), so the stored answer, its labels and
     what the learner learns are one and the same.
     """
-    if isinstance(body, dict) and "skip" in body:
-        if not skippable:
-            raise InvalidError.at("skip", "this query cannot be skipped")
-        validate(Skip, body)
+    if isinstance(body, Skip):
         return None
-    fields = validate(FORMAT_BODIES[query.format], body).fields()
-    if fields.get("tie") and not ctx.protocol.queries.about_the_same:
+    if getattr(body, "tie", None) and not ctx.protocol.queries.about_the_same:
         raise InvalidError.at("tie", "this study does not offer \"About the same\"")
+    fmt = get_format(query.format)
     try:
-        answer = get_format(query.format).parse_answer(query, fields, ctx.mdp)
+        answer = fmt.parse_answer(query, body.to_answer(query, ctx.mdp), ctx.mdp)
     except AnswerError as exc:
         raise InvalidError.at(exc.field, exc.message) from None
     rng = np.random.default_rng(np.random.SeedSequence([state["seed"], state["step_id"],
@@ -102,4 +110,4 @@ def response_record(ctx: SessionContext, query: Query, answer: Answer | None, st
 def stored_answer(ctx: SessionContext, query: Query, data: dict[str, Any] | None
                   ) -> Answer | None:
     """A typed answer read back from the session state (it was validated when posted)."""
-    return None if data is None else Answer.from_json(query.format, data, ctx.mdp)
+    return None if data is None else get_format(query.format).load_answer(data, ctx.mdp)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from app.study.answers import QuestionnaireAnswers, validate
+from app.study.bodies import QuestionnaireAnswers
 from app.study.errors import InvalidError
 from app.study.questionnaires import QuestionnaireError, get_questionnaire, validate_answers
 from app.study.records import QuestionnaireRecord
@@ -25,11 +25,13 @@ class QuestionnaireStage(StageKind):
         return QuestionnaireStep(**common, questionnaire=QuestionnaireView(
             **questionnaire_of(ctx, stage).to_dict()), rollouts=rollouts or None)
 
-    def answer(self, ctx, state, stage, body):
+    def body_model(self, ctx, state, stage, body):
+        return QuestionnaireAnswers
+
+    def answer(self, ctx, state, stage, body: QuestionnaireAnswers):
         questionnaire = questionnaire_of(ctx, stage)
-        answers = validate(QuestionnaireAnswers, body).answers
         try:
-            values = validate_answers(questionnaire, answers)
+            values = validate_answers(questionnaire, body.answers)
         except QuestionnaireError as exc:
             raise InvalidError.at(exc.field, exc.message) from None
         if stage.questionnaire == "format_ratings":

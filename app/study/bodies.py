@@ -1,9 +1,11 @@
 """What a participant may post to ``POST /api/session/{token}/step/{step_id}``, typed.
 
 Which body a step takes depends on the step (its kind, and for a query its format), so the web
-layer reads the body as JSON and the step machine validates it against the model of the current
-step: :func:`body_model`. Every model is strict (no unknown keys, no type coercion, finite
-numbers, bounded strings), so what is stored is exactly what the contract allows.
+layer reads the body as JSON and the step machine validates it once against the model the
+current stage names (``StageKind.body_model``). Every model is strict (no unknown keys, no type
+coercion, finite numbers, bounded strings), so what is stored is exactly what the contract
+allows. A feedback format's body turns itself into the engine's typed ``Answer``
+(:meth:`FormatBody.to_answer`): the one conversion from the web's names to action indices.
 
 Any answer may also say when the page first showed the step and when it was answered, by the
 participant's own clock: ``client_shown_ms`` and ``client_answered_ms`` (epoch milliseconds),
@@ -12,11 +14,24 @@ and ``client_time_ms`` (the time on screen).
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from datetime import UTC, datetime
+from typing import Annotated, ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from app.study.errors import InvalidError, Problem
+from app.afs.answers import (
+    Answer,
+    ApprovalAnswer,
+    CorrectionAnswer,
+    DemonstrationAnswer,
+    LabelAnswer,
+    RankingAnswer,
+)
+from app.afs.domains.base import TabularMDP
+from app.afs.formats import option_index
+from app.afs.labels import label_from_name
+from app.afs.query import Query
+from app.study.errors import InvalidError, problems_of
 from app.study.text import text
 
 #: A day: no step is shown longer than that (a larger value is a client's bug).
@@ -45,13 +60,36 @@ class ClientTiming(BaseModel):
     client_shown_ms: ClientClock | None = None
     client_answered_ms: ClientClock | None = None
 
+    def time_on_step_ms(self) -> float | None:
+        """The client's own time on the step."""
+        return None if self.client_time_ms is None else float(self.client_time_ms)
+
+    def shown_at(self) -> str | None:
+        """When the page showed the step, by the client's clock, as ISO 8601 UTC."""
+        return _iso(self.client_shown_ms)
+
+    def answered_at(self) -> str | None:
+        """When the participant answered, by the client's clock, as ISO 8601 UTC."""
+        return _iso(self.client_answered_ms)
+
+
+def _iso(epoch_ms: float | None) -> str | None:
+    return None if epoch_ms is None else datetime.fromtimestamp(epoch_ms / 1000, UTC).isoformat()
+
 
 class _Answer(ClientTiming):
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
 
-    def fields(self) -> dict[str, object]:
-        """The answer itself, without the client's timing (what the engine parses)."""
-        return self.model_dump(exclude=set(CLIENT_TIMING), exclude_none=True)
+
+class FormatBody(_Answer):
+    """The body of a query in one feedback format (``format``)."""
+
+    format: ClassVar[str]
+
+    def to_answer(self, query: Query, mdp: TabularMDP) -> Answer:
+        """The engine's typed answer (an action named must be one of the query's options;
+        ``AnswerError`` otherwise)."""
+        raise NotImplementedError
 
 
 class Ack(_Answer):
@@ -72,17 +110,26 @@ class Skip(_Answer):
     skip: Literal[True]
 
 
-class ApprovalBody(_Answer):
+class ApprovalBody(FormatBody):
+    format: ClassVar[str] = "approval"
     approve: bool
 
+    def to_answer(self, query, mdp):
+        return ApprovalAnswer(self.approve)
 
-class AnnotatedApprovalBody(_Answer):
+
+class AnnotatedApprovalBody(FormatBody):
+    format: ClassVar[str] = "annotated_approval"
     label: Literal["safe", "mild", "severe"]
 
+    def to_answer(self, query, mdp):
+        return LabelAnswer(label_from_name(self.label))
 
-class CorrectionBody(_Answer):
+
+class CorrectionBody(FormatBody):
     """Accept the robot's action, or correct it with one of the query's ``actions``."""
 
+    format: ClassVar[str] = "correction"
     accept: Literal[True] | None = None
     correction: ActionName | None = None
 
@@ -92,10 +139,20 @@ class CorrectionBody(_Answer):
             raise ValueError("send either accept: true or a correction")
         return self
 
+    def to_answer(self, query, mdp):
+        if self.correction is None:
+            return CorrectionAnswer(None)
+        return CorrectionAnswer(option_index(query, mdp, "correction", self.correction),
+                                self._severity())
+
+    def _severity(self):
+        return None
+
 
 class AnnotatedCorrectionBody(CorrectionBody):
     """As Correction; a correction also says how severe the robot's own action was."""
 
+    format: ClassVar[str] = "annotated_correction"
     severity: Literal["mild", "severe"] | None = None
 
     @model_validator(mode="after")
@@ -106,10 +163,14 @@ class AnnotatedCorrectionBody(CorrectionBody):
             raise ValueError("severity is only given with a correction")
         return self
 
+    def _severity(self):
+        return None if self.severity is None else label_from_name(self.severity)
 
-class RankingBody(_Answer):
+
+class RankingBody(FormatBody):
     """The safer of the two actions, or ``tie: true`` for "About the same" (where offered)."""
 
+    format: ClassVar[str] = "ranking"
     preferred: ActionName | None = None
     tie: Literal[True] | None = None
 
@@ -119,20 +180,24 @@ class RankingBody(_Answer):
             raise ValueError("send either the preferred action or tie: true")
         return self
 
+    def to_answer(self, query, mdp):
+        if self.tie:
+            return RankingAnswer(None, tie=True)
+        return RankingAnswer(option_index(query, mdp, "preferred", self.preferred))
 
-class DemonstrationBody(_Answer):
+
+class DemonstrationBody(FormatBody):
+    format: ClassVar[str] = "dam"
     demonstration: ActionName
+
+    def to_answer(self, query, mdp):
+        return DemonstrationAnswer(option_index(query, mdp, "demonstration", self.demonstration))
 
 
 #: The body of a query in each feedback format.
-FORMAT_BODIES: dict[str, type[_Answer]] = {
-    "approval": ApprovalBody,
-    "annotated_approval": AnnotatedApprovalBody,
-    "correction": CorrectionBody,
-    "annotated_correction": AnnotatedCorrectionBody,
-    "ranking": RankingBody,
-    "dam": DemonstrationBody,
-}
+FORMAT_BODIES: dict[str, type[FormatBody]] = {body.format: body for body in (
+    ApprovalBody, AnnotatedApprovalBody, CorrectionBody, AnnotatedCorrectionBody, RankingBody,
+    DemonstrationBody)}
 #: Every body the step endpoint accepts (for its documentation).
 ANSWER_MODELS: tuple[type[_Answer], ...] = (Ack, QuestionnaireAnswers, Skip,
                                             *FORMAT_BODIES.values())
@@ -145,14 +210,5 @@ def validate(model: type[ClientTiming], body: object) -> ClientTiming:
     try:
         return model.model_validate(body)
     except ValidationError as exc:
-        raise InvalidError([_problem(e) for e in exc.errors(include_url=False,
-                                                            include_input=False)]) from None
-
-
-def _problem(error: dict) -> Problem:
-    message = error["msg"].removeprefix("Value error, ")
-    if error["type"] == "extra_forbidden":
-        message = "is not a field of this answer"
-    elif error["type"] == "missing":
-        message = "is required"
-    return Problem(("body", *error["loc"]), message, error["type"])
+        raise InvalidError(problems_of(exc.errors(include_url=False, include_input=False),
+                                       where="body")) from None
