@@ -22,6 +22,7 @@ from app.analysis.measures import MEASURES, item_measure
 from app.analysis.wide import weighted_tlx_lists, wide_columns
 from app.study.protocol import Protocol
 from app.study.questionnaires import INSTRUMENT_SOURCES, get_questionnaire
+from app.study.stages import STEP_DESCRIPTIONS
 from app.study.wording import TITLES
 
 CODEBOOK_COLUMNS = ("table", "column", "type", "instrument", "code", "description")
@@ -182,11 +183,6 @@ _STATUS = {"active": "taking part (or not started yet)",
                         "the analysis (whatever was answered before) unless they are included "
                         "(include_withdrawn)",
            "completed": "reached the end of the session"}
-_KINDS = {"consent": "the consent page", "instructions": "an instruction or tutorial page",
-          "query": "a feedback query (practice or learning)", "questionnaire": "a questionnaire",
-          "rollout": "the learned policy shown as a rollout", "done": "the end"}
-
-
 def columns(table: str) -> list[str]:
     return [c for c, _, _ in TABLES[table]]
 
@@ -254,7 +250,7 @@ def _codes(protocol: Protocol) -> dict[str, dict[Code, str]]:
         "is_test": {"True": "a test participant (the experimenter's preview); left out unless "
                             "included (include_test)",
                     "False": "a real participant"},
-        "kind": _KINDS,
+        "kind": STEP_DESCRIPTIONS,
         "strategy": {s: "the selection strategy of app.afs.strategies" for s in STRATEGY_NAMES
                      if s in {c.strategy for c in protocol.conditions}},
         "source": {"self_report": "psi = format_ratings.psi / 100, C = its effort rating",

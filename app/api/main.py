@@ -32,8 +32,8 @@ from app.api.timing import ServerTimingMiddleware
 from app.config import Settings, get_settings
 from app.db.session import make_engine, session_factory
 from app.render import ClipCache
-from app.study.bodies import ANSWER_MODELS
 from app.study.protocol import Protocol
+from app.study.stages import ANSWER_MODELS
 
 ROUTERS = (session, join, protocols, studies, participants, exports, analysis, clips, pages,
            console)

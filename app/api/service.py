@@ -26,7 +26,7 @@ from app.db.models import Participant, Study
 from app.study.counterbalance import assign_order
 from app.study.errors import ConflictError, InvalidError, NotAllowedError, NotFoundError
 from app.study.session import Outcome, answer_step, current_step, new_session
-from app.study.steps import Step
+from app.study.stages import Step
 from app.study.text import problem_in_text
 
 # -- studies ----------------------------------------------------------------------------------

@@ -198,11 +198,6 @@ class DemonstrationBody(FormatBody):
 FORMAT_BODIES: dict[str, type[FormatBody]] = {body.format: body for body in (
     ApprovalBody, AnnotatedApprovalBody, CorrectionBody, AnnotatedCorrectionBody, RankingBody,
     DemonstrationBody)}
-#: Every body the step endpoint accepts (for its documentation).
-ANSWER_MODELS: tuple[type[_Answer], ...] = (Ack, QuestionnaireAnswers, Skip,
-                                            *FORMAT_BODIES.values())
-
-
 def validate(model: type[ClientTiming], body: object) -> ClientTiming:
     """``body`` as ``model``, or an ``InvalidError`` listing every problem by its path."""
     if not isinstance(body, dict):

@@ -1,9 +1,10 @@
 """A simulated participant: the engine's simulated human answering the step API's JSON.
 
 ``ParticipantBot.answer`` is a plain function from a step (the API's JSON, read through the
-typed step contract) to the body a person would post. Queries are answered by
-``SimulatedHuman`` (true labels, softmax over safe actions) from what the query shows;
-questionnaires get seeded values on each item's scale.
+typed step contract) to the body a person would post: the stage kind that shows the step says
+how (``StageKind.bot_answer``). Queries are answered by ``SimulatedHuman`` (true labels,
+softmax over safe actions) from what the query shows; questionnaires get seeded values on each
+item's scale.
 """
 
 from __future__ import annotations
@@ -18,7 +19,8 @@ from app.afs.formats import Query
 from app.afs.human import SimulatedHuman
 from app.afs.preferences import PreferenceModel
 from app.study.protocol import Protocol
-from app.study.steps import ItemView, QueryStep, QueryView, QuestionnaireStep, Step
+from app.study.stages import STAGE_OF_STEP, Step
+from app.study.steps import ItemView, QueryView
 
 _STEP = TypeAdapter(Step)
 
@@ -48,17 +50,13 @@ class ParticipantBot:
     def answer(self, step: dict[str, Any]) -> dict[str, Any]:
         """The body to post for ``step`` (the JSON of ``GET .../step``)."""
         typed = _STEP.validate_python(step)
-        if isinstance(typed, QuestionnaireStep):
-            return {"answers": {item.id: self._value(item)
-                                for item in typed.questionnaire.items}}
-        if isinstance(typed, QueryStep):
-            view = typed.query
-            if view.skippable and self.rng.random() < self.skip_rate:
-                return {"skip": True}
-            return self.human.answer(self.query(view))
-        if typed.kind == "done":
-            raise ValueError("the session is complete; there is nothing to answer")
-        return {"ack": True}  # consent, instructions, tutorials, rollouts
+        return STAGE_OF_STEP[typed.kind].bot_answer(typed, self)
+
+    def answer_query(self, view: QueryView) -> dict[str, Any]:
+        """A skip (at ``skip_rate``, where allowed) or the simulated human's answer."""
+        if view.skippable and self.rng.random() < self.skip_rate:
+            return {"skip": True}
+        return self.human.answer(self.query(view))
 
     def query(self, view: QueryView) -> Query:
         """What the query asks, as the engine's query (a hidden DAM action is not needed)."""
@@ -66,6 +64,7 @@ class ParticipantBot:
         action = self.mdp.action_index(view.action) if view.action else options[0]
         return Query(view.format, view.state.id, action, options)
 
-    def _value(self, item: ItemView) -> float:
+    def scale_value(self, item: ItemView) -> float:
+        """A seeded value on the item's scale."""
         n = int(round((item.max - item.min) / item.step))
         return float(item.min + item.step * int(self.rng.integers(0, n + 1)))

@@ -46,8 +46,8 @@ from app.study.errors import InvalidError, StaleStepError
 from app.study.plan import Stage
 from app.study.progress import total_steps
 from app.study.records import Record, StepRecord
-from app.study.stages import STAGES
-from app.study.steps import Progress, Step
+from app.study.stages import STAGES, Step
+from app.study.steps import Progress
 from app.study.training import finish_training
 
 SESSION_VERSION = 1

@@ -1,8 +1,9 @@
 """The participant's step contract: what ``GET /api/session/{token}/step`` returns, typed.
 
-A step is one of the models below, told apart by ``kind``; the step machine builds them and the
-web layer declares them as its response models, so ``/openapi.json`` documents the whole
-contract. What a participant may post back is in :mod:`app.study.bodies`.
+A step is one of the step models the stage kinds declare (``app.study.stages``: ``Step`` is
+their union, told apart by ``kind``), built from the views below; the step machine builds them
+and the web layer declares them as its response models, so ``/openapi.json`` documents the
+whole contract. What a participant may post back is in :mod:`app.study.bodies`.
 
 Domain-specific descriptions of a state (its features, what the arm carries, the obstacle in a
 cell) vary with the domain: :class:`StateView` and :class:`CellView` document the fields every
@@ -11,7 +12,7 @@ domain has and carry the others as additional properties.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -102,7 +103,13 @@ class RolloutView(_View):
                                                  "when the run is paused there)")
 
 
-class _StepBase(_View):
+class StepBase(_View):
+    """What every step has. Each stage kind's module (``app.study.stages``) declares its step
+    model on this base; the step's ``kind`` is also the name of the page renderer that draws
+    it (``participant.js``), and ``codebook`` says in a sentence what a step of the kind is."""
+
+    codebook: ClassVar[str] = ""
+
     step_id: int = Field(ge=1, description="post the answer to .../step/{step_id}")
     phase: Literal["training", "condition", "closing"]
     condition: str | None = Field(description="the condition being taught; null in training "
@@ -111,75 +118,9 @@ class _StepBase(_View):
     served_at: str = Field(description="when the step was first sent (ISO 8601, UTC)")
 
 
-class ConsentStep(_StepBase):
-    kind: Literal["consent"] = "consent"
-    title: str
-    text: str
-
-
 class PictureView(_View):
     """A picture made by the same renderer as the questions' clips, with its caption."""
 
     url: str
     caption: str
     duration_ms: int = Field(description="how long the clip plays before it loops (0: a still)")
-
-
-class InstructionsStep(_StepBase):
-    """An instruction page, or the tutorial of a feedback format (``format`` set)."""
-
-    kind: Literal["instructions"] = "instructions"
-    title: str
-    text: str
-    format: str | None = None
-    pictures: list[PictureView] = Field(default_factory=list,
-                                        description="what the robot's clips look like: its "
-                                                    "obstacles, and a collision")
-
-
-class QueryStep(_StepBase):
-    kind: Literal["query"] = "query"
-    query: QueryView
-
-
-class QuestionnaireStep(_StepBase):
-    kind: Literal["questionnaire"] = "questionnaire"
-    questionnaire: QuestionnaireView
-    rollouts: dict[str, RolloutView] | None = Field(
-        default=None, description="the closing comparison: each condition's run again, by "
-                                  "condition name")
-
-
-class FeedbackStep(_StepBase):
-    """After a practice answer: whether it matched the rules, and why."""
-
-    kind: Literal["feedback"] = "feedback"
-    title: str
-    query: QueryView
-    answer: dict[str, object] | None = Field(description="what was answered (null: skipped)")
-    matches: bool | None = Field(description="whether the answer matches the rules (null: "
-                                             "skipped)")
-    explanation: str = Field(description="what each move shown does, by the rules")
-    expected: str = Field(description="what the rules say one would answer")
-
-
-class RolloutStep(_StepBase):
-    kind: Literal["rollout"] = "rollout"
-    rollout: RolloutView
-
-
-class DoneStep(_StepBase):
-    """The end; on a recruitment platform its completion code and where to send the person."""
-
-    kind: Literal["done"] = "done"
-    completion_url: str | None
-    completion_code: str | None = Field(default=None, description="the code the participant "
-                                        "submits on the recruitment platform")
-    redirect_after_seconds: float | None = Field(
-        default=None, description="send the participant to completion_url after this long "
-        "(None: no automatic redirect)")
-
-
-Step = Annotated[ConsentStep | InstructionsStep | QueryStep | FeedbackStep | QuestionnaireStep
-                 | RolloutStep | DoneStep, Field(discriminator="kind")]
-STEP_KINDS = ("consent", "instructions", "query", "feedback", "questionnaire", "rollout", "done")

@@ -10,7 +10,7 @@ import json
 import os
 from pathlib import Path
 
-from app.study.steps import STEP_KINDS
+from app.study.stages import STEP_KINDS
 from tests.api.conftest import AUTH
 
 SNAPSHOT = Path(__file__).with_name("openapi.json")

@@ -14,8 +14,7 @@ from fastapi import APIRouter, Body, Path
 from app.api import service
 from app.api.deps import RuntimeDep, SessionDep
 from app.api.errors import responses
-from app.study.bodies import ANSWER_MODELS
-from app.study.steps import Step
+from app.study.stages import ANSWER_MODELS, Step
 
 router = APIRouter(prefix="/api/session", tags=["participant"])
 

@@ -2,14 +2,33 @@
 
 from __future__ import annotations
 
+from typing import ClassVar, Literal
+
+from pydantic import Field
+
 from app.study.errors import ConflictError
 from app.study.stages.base import StageKind
-from app.study.steps import DoneStep
+from app.study.steps import StepBase
+
+NOTHING_TO_ANSWER = "the session is complete; there is nothing to answer"
+
+
+class DoneStep(StepBase):
+    """The end; on a recruitment platform its completion code and where to send the person."""
+
+    kind: Literal["done"] = "done"
+    codebook: ClassVar[str] = "the end"
+    completion_url: str | None
+    completion_code: str | None = Field(default=None, description="the code the participant "
+                                        "submits on the recruitment platform")
+    redirect_after_seconds: float | None = Field(
+        default=None, description="send the participant to completion_url after this long "
+        "(None: no automatic redirect)")
 
 
 class DoneStage(StageKind):
     name = "done"
-    step_kind = "done"
+    step_model = DoneStep
 
     def view(self, ctx, state, stage, common):
         completion = ctx.protocol.completion
@@ -19,4 +38,7 @@ class DoneStage(StageKind):
                         redirect_after_seconds=redirect)
 
     def body_model(self, ctx, state, stage, body):
-        raise ConflictError("the session is complete; there is nothing to answer")
+        raise ConflictError(NOTHING_TO_ANSWER)
+
+    def bot_answer(self, step, bot):
+        raise ValueError(NOTHING_TO_ANSWER)

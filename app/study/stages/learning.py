@@ -19,8 +19,10 @@ from app.afs.planning import evaluate_policy
 from app.afs.preferences import PreferenceModel
 from app.afs.strategies import make_learner, restore_learner
 from app.study.records import ConditionResultRecord, IterationRecord
-from app.study.stages.base import StageKind, Turn
+from app.study.stages.base import Turn
 from app.study.stages.query import (
+    QueryStage,
+    QueryStep,
     parse_answer,
     query_body_model,
     query_view,
@@ -28,7 +30,6 @@ from app.study.stages.query import (
     stored_answer,
 )
 from app.study.stages.rollout import rollout_of
-from app.study.steps import QueryStep
 
 
 def condition_seed(state, stage) -> int:
@@ -61,9 +62,8 @@ def pending_query(state: Mapping[str, Any], stage) -> tuple[Any, Any]:
     return batch, batch.queries[len(state["batch_answers"])]
 
 
-class LearningStage(StageKind):
+class LearningStage(QueryStage):
     name = "learning"
-    step_kind = "query"
 
     def enter(self, ctx, state, stage):
         condition, queries = ctx.protocol.condition(stage.condition), ctx.protocol.queries

@@ -7,23 +7,23 @@ from dataclasses import replace
 
 from app.afs.formats import Query
 from app.study.explain import judge
-from app.study.stages.base import StageKind, Turn
+from app.study.stages.base import Turn
 from app.study.stages.query import (
+    QueryStage,
+    QueryStep,
     parse_answer,
     query_body_model,
     query_view,
     response_record,
 )
-from app.study.steps import QueryStep
 
 
 def practice_query(state, stage) -> Query:
     return Query.from_dict(state["practice"][stage.format][stage.index])
 
 
-class PracticeStage(StageKind):
+class PracticeStage(QueryStage):
     name = "practice"
-    step_kind = "query"
 
     def view(self, ctx, state, stage, common):
         skippable = ctx.protocol.training.skippable

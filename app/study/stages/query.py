@@ -9,7 +9,7 @@ here. That one object gives the labels, the stored answer and the record.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import numpy as np
 
@@ -20,11 +20,31 @@ from app.study.context import ClipLink, SessionContext
 from app.study.errors import InvalidError
 from app.study.plan import Stage
 from app.study.records import ResponseRecord
-from app.study.steps import CellView, QueryView, StateView
+from app.study.stages.base import StageKind
+from app.study.steps import CellView, QueryView, StateView, StepBase
 from app.study.wording import QUESTIONS, TITLES
+
+if TYPE_CHECKING:
+    from app.study.bot import ParticipantBot
 
 #: The spawn key of the generator that resolves a participant's ties (the paper's rule).
 TIE_STREAM = 7
+
+
+class QueryStep(StepBase):
+    kind: Literal["query"] = "query"
+    codebook: ClassVar[str] = "a feedback query (practice or learning)"
+    query: QueryView
+
+
+class QueryStage(StageKind):
+    """A stage whose step is a query (practice, learning): a skip or its format's body."""
+
+    step_model = QueryStep
+    answer_models = (Skip, *FORMAT_BODIES.values())
+
+    def bot_answer(self, step: QueryStep, bot: ParticipantBot) -> dict[str, Any]:
+        return bot.answer_query(step.query)
 
 
 def state_view(mdp: TabularMDP, state: int) -> StateView:

@@ -2,12 +2,25 @@
 
 from __future__ import annotations
 
+from typing import ClassVar, Literal
+
+from pydantic import Field
+
 from app.study.bodies import QuestionnaireAnswers
 from app.study.errors import InvalidError
 from app.study.questionnaires import QuestionnaireError, get_questionnaire, validate_answers
 from app.study.records import QuestionnaireRecord
 from app.study.stages.base import StageKind, Turn
-from app.study.steps import QuestionnaireStep, QuestionnaireView
+from app.study.steps import QuestionnaireView, RolloutView, StepBase
+
+
+class QuestionnaireStep(StepBase):
+    kind: Literal["questionnaire"] = "questionnaire"
+    codebook: ClassVar[str] = "a questionnaire"
+    questionnaire: QuestionnaireView
+    rollouts: dict[str, RolloutView] | None = Field(
+        default=None, description="the closing comparison: each condition's run again, by "
+                                  "condition name")
 
 
 def questionnaire_of(ctx, stage):
@@ -16,7 +29,8 @@ def questionnaire_of(ctx, stage):
 
 class QuestionnaireStage(StageKind):
     name = "questionnaire"
-    step_kind = "questionnaire"
+    step_model = QuestionnaireStep
+    answer_models = (QuestionnaireAnswers,)
 
     def view(self, ctx, state, stage, common):
         # The closing comparison shows each condition's run again beside its ratings.
@@ -27,6 +41,9 @@ class QuestionnaireStage(StageKind):
 
     def body_model(self, ctx, state, stage, body):
         return QuestionnaireAnswers
+
+    def bot_answer(self, step, bot):
+        return {"answers": {item.id: bot.scale_value(item) for item in step.questionnaire.items}}
 
     def answer(self, ctx, state, stage, body: QuestionnaireAnswers):
         questionnaire = questionnaire_of(ctx, stage)

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from typing import ClassVar, Literal
+
 import numpy as np
 
 from app.study.context import SessionContext
 from app.study.stages.base import AcknowledgedStage
-from app.study.steps import RolloutStep, RolloutView
+from app.study.steps import RolloutView, StepBase
 
 
 def rollout_of(ctx: SessionContext, policy: np.ndarray, rng: np.random.Generator,
@@ -29,9 +31,15 @@ def rollout_of(ctx: SessionContext, policy: np.ndarray, rng: np.random.Generator
                        stills=[ctx.clips.still(x) for x in states])
 
 
+class RolloutStep(StepBase):
+    kind: Literal["rollout"] = "rollout"
+    codebook: ClassVar[str] = "the learned policy shown as a rollout"
+    rollout: RolloutView
+
+
 class RolloutStage(AcknowledgedStage):
     name = "rollout"
-    step_kind = "rollout"
+    step_model = RolloutStep
 
     def view(self, ctx, state, stage, common):
         return RolloutStep(**common, rollout=state["results"][stage.condition]["rollout"])

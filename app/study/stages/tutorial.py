@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 from app.study.stages.base import AcknowledgedStage
-from app.study.steps import InstructionsStep
+from app.study.stages.instructions import InstructionsStep
 from app.study.wording import TITLES
 
 
 class TutorialStage(AcknowledgedStage):
     name = "tutorial"
-    step_kind = "instructions"
+    step_model = InstructionsStep
 
     def view(self, ctx, state, stage, common):
         return InstructionsStep(**common, title=f"Practice: {TITLES[stage.format]}",
