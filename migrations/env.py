@@ -7,7 +7,7 @@ from alembic import context
 from app.config import get_settings
 from app.db import models  # noqa: F401  (every model module, so autogenerate sees them)
 from app.db.models import Base
-from app.db.session import make_engine
+from app.db.engine import make_engine
 
 config = context.config
 url = config.attributes.get("database_url") or get_settings().resolved_database_url()

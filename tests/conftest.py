@@ -22,7 +22,7 @@ BACKENDS = ["sqlite"] + (["postgresql"] if os.environ.get("AFS_TEST_DATABASE_URL
 
 @pytest.fixture(scope="session")
 def _migrated_sqlite(tmp_path_factory) -> Path:
-    from app.db.session import run_migrations
+    from app.db.engine import run_migrations
 
     path = tmp_path_factory.mktemp("db") / "template.db"
     run_migrations(f"sqlite:///{path}")
@@ -31,7 +31,7 @@ def _migrated_sqlite(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def _migrated_postgresql() -> str:
-    from app.db.session import make_engine, run_migrations
+    from app.db.engine import make_engine, run_migrations
 
     url = os.environ["AFS_TEST_DATABASE_URL"]
     engine = make_engine(url)
@@ -49,8 +49,8 @@ def database_url(request, tmp_path) -> Iterator[str]:
         shutil.copy(request.getfixturevalue("_migrated_sqlite"), path)
         yield f"sqlite:///{path}"
         return
+    from app.db.engine import make_engine
     from app.db.models import Base
-    from app.db.session import make_engine
 
     url = request.getfixturevalue("_migrated_postgresql")
     yield url

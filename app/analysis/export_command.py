@@ -50,7 +50,7 @@ class open_study:  # noqa: N801 - used as a context manager, like open()
     def __enter__(self):
         from app.config import Settings
         from app.db import crud
-        from app.db.session import make_engine, session_factory
+        from app.db.engine import make_engine, session_factory
 
         url = self.database_url or Settings().resolved_database_url()
         self.engine = make_engine(url)

@@ -23,7 +23,7 @@ from app.api.runtime import Runtime, iso
 from app.db import crud
 from app.db.models import Participant, Study
 from app.study.errors import ConflictError, NotFoundError
-from app.study.session import current_step
+from app.study.machine import current_step
 
 #: Withdrawn and test participants left out (the exports' default).
 DEFAULT_INCLUSION = Inclusion()

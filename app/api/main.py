@@ -24,18 +24,18 @@ from app.api.routes import (
     pages,
     participants,
     protocols,
-    session,
+    steps,
     studies,
 )
 from app.api.runtime import Runtime
 from app.api.timing import ServerTimingMiddleware
 from app.config import Settings, get_settings
-from app.db.session import make_engine, session_factory
+from app.db.engine import make_engine, session_factory
 from app.render import ClipCache
 from app.study.protocol import Protocol
 from app.study.stages import ANSWER_MODELS
 
-ROUTERS = (session, join, protocols, studies, participants, exports, analysis, clips, pages,
+ROUTERS = (steps, join, protocols, studies, participants, exports, analysis, clips, pages,
            console)
 
 

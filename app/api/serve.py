@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
     from app.api.main import create_app
     from app.api.service import add_participants, create_study
     from app.db import crud
-    from app.db.session import run_migrations
+    from app.db.engine import run_migrations
 
     settings = Settings()
     if args.database_url:

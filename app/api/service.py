@@ -1,7 +1,7 @@
 """What the participant and study routes do, in plain functions.
 
 The routes parse and declare; this module loads what it needs, calls the step machine
-(``app.study.session``) and hands the results to the write functions of ``app.db.crud``. It
+(``app.study.machine``) and hands the results to the write functions of ``app.db.crud``. It
 raises the study's errors (``app.study.errors``); ``app.api.errors`` maps them to HTTP.
 """
 
@@ -25,7 +25,7 @@ from app.db import crud
 from app.db.models import Participant, Study
 from app.study.counterbalance import assign_order
 from app.study.errors import ConflictError, InvalidError, NotAllowedError, NotFoundError
-from app.study.session import Outcome, answer_step, current_step, new_session
+from app.study.machine import Outcome, answer_step, current_step, new_session
 from app.study.stages import Step
 from app.study.text import problem_in_text
 

@@ -47,6 +47,7 @@ from app.afs.domains.base import TabularMDP
 from app.render.arm import Arm
 from app.render.base import ClipRequest, Renderer, RenderSettings, Step, draw_dotted_arrow
 from app.render.camera import Camera
+from app.render.delivery_checks import FrameChecks, show
 from app.render.layers import (
     Background,
     Layer,
@@ -77,7 +78,7 @@ KEEP_BACKGROUNDS, KEEP_MOTIONS = 24, 6
 _GLASS_KINDS = frozenset(k for k, shape in OBSTACLE_SHAPES.items() if shape.glass)
 
 
-class DeliveryScene(Renderer):
+class DeliveryScene(FrameChecks, Renderer):
     """The delivery task in PyBullet; owns two DIRECT physics clients (the table, the arm).
 
     Parameters
@@ -217,11 +218,11 @@ class DeliveryScene(Renderer):
             return self._backgrounds[key]
         statics = self._place_still(key)
         glass = [q for q in statics if q.name in _GLASS_KINDS]
-        _show(self._table_props, [q for q in statics if q not in glass])
+        show(self._table_props, [q for q in statics if q not in glass])
         opaque = render_layer(self.camera, self._client)
         glass_layer = None
         if glass:
-            _show(self._table_props, glass)
+            show(self._table_props, glass)
             glass_layer = render_layer(self.camera, self._client)
         still = background(opaque, glass_layer, GLASS_ALPHA)
         self._backgrounds[key] = still
@@ -269,7 +270,7 @@ class DeliveryScene(Renderer):
     def _moving_layers(self, step: Step, pose: Pose) -> tuple[Layer | None, Layer | None]:
         """The opaque and the glass layer of what moves in one frame."""
         props = self._pose_arm(pose)
-        _show(self._arm_props, props)
+        show(self._arm_props, props)
         self.arm.unpark()
         window = self._window(props, arm=True)
         moving = render_layer(self.camera, self._arm_client, window).cropped() if window \
@@ -277,7 +278,7 @@ class DeliveryScene(Renderer):
         glass = None
         struck = self._pose_struck(step, pose)
         if struck:
-            _show(self._table_props, struck)
+            show(self._table_props, struck)
             layer = render_layer(self.camera, self._client, self._window(struck, arm=False))
             red = self.settings.highlight_side_effects and pose.struck > 0
             if struck[0].name in _GLASS_KINDS and not red:
@@ -354,11 +355,11 @@ class DeliveryScene(Renderer):
         camera = self.closeup_camera(cell)
         statics = self._place_still((("cell", "cell"), None, None))
         glass = [q for q in statics if q.name in _GLASS_KINDS]
-        _show(self._table_props, [q for q in statics if q not in glass])
+        show(self._table_props, [q for q in statics if q not in glass])
         opaque = render_layer(camera, self._client)
         glass_layer = None
         if glass:
-            _show(self._table_props, glass)
+            show(self._table_props, glass)
             glass_layer = render_layer(camera, self._client)
         self.frames_rendered += 1
         return background(opaque, glass_layer, GLASS_ALPHA).rgb
@@ -389,57 +390,8 @@ class DeliveryScene(Renderer):
         return np.array([(x - h, y - h, 0.0), (x + h, y - h, 0.0), (x + h, y + h, 0.0),
                          (x - h, y + h, 0.0)])
 
-    # -- for checks that draw whole frames -------------------------------------------------
-    @property
-    def clients(self) -> tuple[int, int]:
-        """The physics clients of the table (and what stands on it) and of the arm."""
-        return self._client, self._arm_client
-
-    def arrange(self, step: Step, t: float) -> Pose:
-        """Put everything where it is at time ``t`` of ``step`` and show it, in both clients
-        (nothing else is visible); the pose of what moves."""
-        key, _, _ = self._arrangement(step)
-        statics = self._place_still(key)
-        pose = self.motion.pose(step, t)
-        _show(self._table_props, statics + self._pose_struck(step, pose))
-        _show(self._arm_props, self._pose_arm(pose))
-        self.arm.unpark()
-        return pose
-
-    def things(self, step: Step, pose: Pose) -> list[tuple[str, Prop, tuple[int, int]]]:
-        """What stands on the table in a frame arranged by :meth:`arrange`, with its cell:
-        obstacles, bins, and objects not in the gripper that are not in their bin."""
-        struck = self.motion.struck(step)
-        found = []
-        for cell, prop in self._obstacles.items():
-            if cell == struck and self.settings.highlight_side_effects and pose.struck > 0:
-                prop = self._red[cell]
-            found.append((f"{prop.name} {cell}", prop, cell))
-        for name, cell in self.mdp.meta["bins"].items():
-            found.append((f"{name} bin", self._bins[name], tuple(cell)))
-        info = self.mdp.state_info[step.state]
-        loose = dict(pose.loose)
-        for kind, spec in self.mdp.meta["objects"].items():
-            waiting = not info[f"delivered_{kind}"] and info["carrying"] != kind
-            cell = tuple(spec["cell"])
-            if kind in loose and loose[kind][2] <= self.table.rest_z(kind) + 1e-9:
-                found.append((kind, self._carried[kind], cell))  # waiting to be picked
-            elif waiting and kind not in loose and kind != pose.held:
-                found.append((kind, self._objects[kind], cell))
-        return found
-
     def close(self) -> None:
         self._finalizer()
-
-
-def _show(props: list[Prop], visible: list[Prop]) -> None:
-    """Of ``props``, make exactly ``visible`` visible; park the rest."""
-    chosen = {id(q) for q in visible}
-    for prop in props:
-        if id(prop) in chosen:
-            prop.unpark()
-        else:
-            prop.park()
 
 
 def _disconnect(*clients: int) -> None:

@@ -2,7 +2,7 @@
 
 A session is a list of stages; every stage but ``learning`` is exactly one step. A learning stage
 expands into as many query steps as the condition's learner asks for, so it is resolved while the
-session runs (``app.study.session``).
+session runs (``app.study.machine``).
 """
 
 from __future__ import annotations

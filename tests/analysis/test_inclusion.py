@@ -19,8 +19,8 @@ from sqlalchemy import update
 from app.analysis.exports import EXPORT_NAMES, StudyExport, export_csv
 from app.analysis.pipeline import analyze_csv, analyze_study
 from app.cli import main
+from app.db.engine import make_engine, session_factory
 from app.db.models import Participant
-from app.db.session import make_engine, session_factory
 from tests.analysis.conftest import N_COMPLETE
 
 PARTICIPANT_TABLES = [n for n in EXPORT_NAMES if n != "codebook"]

@@ -12,8 +12,8 @@ from sqlalchemy import inspect, select, text
 from sqlalchemy.exc import IntegrityError
 
 from app.analysis.exports import StudyExport
+from app.db.engine import MIGRATIONS, make_engine, run_migrations, session_factory
 from app.db.models import Participant
-from app.db.session import MIGRATIONS, make_engine, run_migrations, session_factory
 from app.study.protocol import load_protocol
 from tests.analysis.db_rows import add_participant, add_study, pages
 

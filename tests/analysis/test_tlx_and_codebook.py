@@ -12,7 +12,7 @@ import pytest
 from app.analysis.exports import StudyExport
 from app.analysis.pipeline import analyze_study
 from app.analysis.wide import weighted_tlx_lists, wide_columns
-from app.db.session import make_engine, session_factory
+from app.db.engine import make_engine, session_factory
 from app.study.protocol import ProtocolError, load_protocol, protocol_from_dict
 from app.study.questionnaires import TLX_DIMENSIONS, TLX_PAIRS
 from tests.analysis.db_rows import add_participant, add_study, pages

@@ -9,8 +9,8 @@ from alembic import command
 from alembic.config import Config
 from sqlalchemy import func, inspect, select, text
 
+from app.db.engine import MIGRATIONS, make_engine, session_factory
 from app.db.models import Participant, QuestionnaireAnswer, Study
-from app.db.session import MIGRATIONS, make_engine, session_factory
 
 _PARTICIPANT = ("INSERT INTO participants (id, study_id, token, order_index, condition_order, "
                 "status, state, step_id, created_at, last_activity_at, is_test) VALUES (:id, 1, "

@@ -57,7 +57,7 @@ def test_kill_and_restart_mid_condition_loses_nothing(database_url, tmp_path):
 
     # The same participant (same study seed, first to join) without interruption.
     fresh = tmp_path / "fresh.db"
-    from app.db.session import run_migrations
+    from app.db.engine import run_migrations
 
     run_migrations(f"sqlite:///{fresh}")
     app = create_app(f"sqlite:///{fresh}", ADMIN)
