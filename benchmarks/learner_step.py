@@ -1,6 +1,9 @@
 """Time of one learner iteration (observe + retrain + propose) on push and delivery.
 
-Run: ``.venv/bin/python benchmarks/learner_step.py [--runs 5] [--budget 400]``.
+Run: ``.venv/bin/python benchmarks/learner_step.py [--runs 5] [--budget 400] [--slow-trees]``.
+``--slow-trees`` builds every tree through ``DecisionTreeClassifier._fit``, as the engine does
+when the installed scikit-learn has no fast tree path (``app.afs.forest``): the cost of that
+fallback.
 
 Each run is a fresh AFS learner with the randomized search on, answered by the simulated human
 (the study's settings: only moving actions offered, primary-policy corrections).
@@ -19,7 +22,9 @@ import argparse
 import time
 
 import numpy as np
+import sklearn
 
+from app.afs import forest
 from app.afs.domains import load_domain
 from app.afs.human import SimulatedHuman
 from app.afs.learner import LearnerConfig
@@ -72,8 +77,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--budget", type=float, default=400)
+    parser.add_argument("--slow-trees", action="store_true",
+                        help="build trees through scikit-learn's public estimator only")
     args = parser.parse_args()
-    print(f"AFS learner iteration, {args.runs} runs per domain, budget {args.budget:g}")
+    if args.slow_trees:
+        forest.fast_trees_available = lambda: False
+    print(f"AFS learner iteration, {args.runs} runs per domain, budget {args.budget:g}; "
+          f"scikit-learn {sklearn.__version__}, fast tree path "
+          f"{'on' if forest.fast_trees_available() else 'OFF'}")
     met = True
     for domain in ("push", "delivery"):
         print(f"{domain}:")

@@ -39,17 +39,20 @@ is slower but needs no such check. ``tests/afs/test_nse_model.py`` compares whol
 from __future__ import annotations
 
 import numbers
+import warnings
 from collections.abc import Mapping
 from functools import cache
 from typing import Any, NamedTuple
 
 import numpy as np
+import sklearn
 from sklearn.ensemble import RandomForestClassifier
 from sklearn.tree import DecisionTreeClassifier
 
 from app.afs.memo import memoised
 
 _INT32_MAX = np.iinfo(np.int32).max  # scikit-learn's bound for per-tree seeds and max_depth
+_SKLEARN_VERSION = tuple(int(part) for part in sklearn.__version__.split(".")[:2])
 
 
 class ForestRecipe(NamedTuple):
@@ -351,12 +354,20 @@ def _build_tree(tree_params: Mapping[str, Any], random_state: np.random.RandomSt
     classes = np.array([n_classes], dtype=np.intp)
     criterion = CRITERIA_CLF[tree_params.get("criterion", "gini")](1, classes)
     splitter = DENSE_SPLITTERS["best"](criterion, max_features, leaf, 0.0, random_state, None)
-    tree = Tree(n_features, classes, 1)
+    tree = Tree(n_features, classes, 1, *_tree_categories(n_features))
     DepthFirstTreeBuilder(splitter, split, leaf, 0.0,
                           _INT32_MAX if max_depth is None else max_depth,
                           float(tree_params.get("min_impurity_decrease", 0.0))).build(
         tree, X32, y_col, weights, None)
     return tree
+
+
+def _tree_categories(n_features: int) -> tuple[np.ndarray, ...]:
+    """``Tree``'s arguments after ``n_outputs``: from scikit-learn 1.10 on, the number of
+    categories of each feature (-1: numerical, as every feature here is), before it nothing."""
+    if _SKLEARN_VERSION < (1, 10):
+        return ()
+    return (np.full(n_features, -1, dtype=np.intp),)
 
 
 @cache
@@ -371,10 +382,15 @@ def fast_trees_available() -> bool:
             for c in ("gini", "entropy") for f in ("sqrt", None) for d in (None, 2)
             for leaf in (1, 2)]
     try:
-        return all(np.array_equal(
+        same = all(np.array_equal(
             _build_tree(p, np.random.RandomState(seed), X32, y_col, w, 3).predict(X32)[:, :3],
             _sklearn_tree(p, np.random.RandomState(seed), X32, y_col, w, 3).predict_proba(
                 X32, check_input=False))
             for seed, p in enumerate(grid) for w in (None, weights))
     except Exception:  # any change of the private builder API: use the public path
-        return False
+        same = False
+    if not same:  # tests/afs/test_forest_versions.py fails on a supported version
+        warnings.warn(f"scikit-learn {sklearn.__version__}: trees are built through "
+                      "DecisionTreeClassifier._fit, several times slower (see "
+                      "benchmarks/learner_step.py --slow-trees)", RuntimeWarning, stacklevel=2)
+    return same
