@@ -1,16 +1,33 @@
 # Two commands set everything up on a fresh machine: `make serve` and `make test`.
+# Both install from requirements.lock (exact versions for Python 3.11-3.13); `make lock`
+# refreshes it from pyproject.toml's ranges.
 VENV ?= .venv
 PYTHON ?= python3
 BIN := $(VENV)/bin
+# The extras make, CI and the lock cover (the image installs the core and render only).
+EXTRAS ?= dev,render,dask
+LOCK := requirements.lock
 
-$(BIN)/.installed: pyproject.toml
+# uv (the version the lock pins) installs the locked versions; pip would too, more slowly:
+# `pip install -c requirements.lock -e '.[dev,render,dask]'`.
+$(BIN)/.installed: pyproject.toml $(LOCK)
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[dev,dask]'
+	$(BIN)/pip install --quiet "$$(grep '^uv==' $(LOCK))"
+	$(BIN)/uv pip install --quiet --python $(BIN)/python -c $(LOCK) -e '.[$(EXTRAS)]'
 	touch $@
 
-.PHONY: install serve demo test lint
+.PHONY: install serve demo test lint lock
 install: $(BIN)/.installed
+
+# Every extra, resolved once for all supported Pythons (markers pick per interpreter). uv is the
+# version the lock itself pins.
+lock:
+	test -x $(BIN)/uv || { $(PYTHON) -m venv $(VENV) \
+	  && $(BIN)/pip install --quiet "$$(grep '^uv==' $(LOCK))"; }
+	$(BIN)/uv pip compile --quiet --universal --python-version 3.11 \
+	  $(foreach extra,$(subst $(comma), ,$(EXTRAS)),--extra $(extra)) pyproject.toml -o $(LOCK)
+
+comma := ,
 
 # Clips are pre-rendered once (cached in var/clips; later starts skip them), so no participant
 # waits on a render.
@@ -28,5 +45,8 @@ lint: install
 tests/e2e/node_modules/.package-lock.json: tests/e2e/package-lock.json
 	cd tests/e2e && npm ci --no-audit --no-fund --loglevel=error
 
+# Two workers (pytest-xdist); tests marked `serial` run alone once the others are done, and each
+# worker has its own PostgreSQL database (tests/conftest.py).
+PYTEST_ARGS ?= -n 2 --dist loadgroup --durations=25
 test: lint tests/e2e/node_modules/.package-lock.json
-	$(BIN)/pytest
+	$(BIN)/pytest $(PYTEST_ARGS)

@@ -1,7 +1,11 @@
 """Database fixtures: SQLite always, PostgreSQL too when AFS_TEST_DATABASE_URL is set.
 
-Migrations run once per backend per test run; each test then gets a clean database (a copy of
-the migrated SQLite file, or the PostgreSQL tables truncated).
+Migrations run once per backend per test run (per worker under pytest-xdist, each worker on its
+own PostgreSQL database ``<name>_gw<N>``); each test then gets a clean database (a copy of the
+migrated SQLite file, or the PostgreSQL tables truncated).
+
+Under pytest-xdist (``make test`` runs ``-n 2 --dist loadgroup``), the browser tests share one
+worker (one chromium, one server), and tests marked ``serial`` are left to a run of their own.
 """
 
 from __future__ import annotations
@@ -12,7 +16,10 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from sqlalchemy import text
+from sqlalchemy import create_engine, text
+from sqlalchemy.engine import make_url
+
+from tests.shared import WORKER, file_lock, run_folder
 
 # The tests talk to servers on this machine only: never through a proxy.
 os.environ.setdefault("NO_PROXY", "127.0.0.1,localhost")
@@ -29,11 +36,41 @@ def _migrated_sqlite(tmp_path_factory) -> Path:
     return path
 
 
+E2E = Path(__file__).resolve().parent / "e2e"
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        if item.path.is_relative_to(E2E):
+            item.add_marker(pytest.mark.xdist_group("browser"))
+
+
+def _worker_database(url: str, lock: Path) -> str:
+    """``url`` itself in a plain run; under pytest-xdist ``<database>_<worker>`` on the same
+    server, created if missing (one creation at a time: each copies template1)."""
+    if not WORKER:
+        return url
+    base = make_url(url)
+    name = f"{base.database}_{WORKER}"
+    engine = create_engine(base.set(drivername="postgresql+psycopg"),
+                           isolation_level="AUTOCOMMIT")
+    try:
+        with file_lock(lock), engine.connect() as conn:
+            exists = conn.execute(text("SELECT 1 FROM pg_database WHERE datname = :name"),
+                                  {"name": name}).scalar()
+            if not exists:
+                conn.execute(text(f'CREATE DATABASE "{name}"'))
+    finally:
+        engine.dispose()
+    return base.set(database=name).render_as_string(hide_password=False)
+
+
 @pytest.fixture(scope="session")
-def _migrated_postgresql() -> str:
+def _migrated_postgresql(tmp_path_factory) -> str:
     from app.db.session import make_engine, run_migrations
 
-    url = os.environ["AFS_TEST_DATABASE_URL"]
+    url = _worker_database(os.environ["AFS_TEST_DATABASE_URL"],
+                           run_folder(tmp_path_factory) / "create-database.lock")
     engine = make_engine(url)
     with engine.begin() as conn:  # a clean schema for this run
         conn.execute(text("DROP SCHEMA public CASCADE; CREATE SCHEMA public"))

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import httpx
+import pytest
 
 from tests.api.conftest import ADMIN
 from tests.server import ServerProcess
@@ -59,6 +60,7 @@ def _chunked(server: ServerProcess, path: str, total: int) -> tuple[bytes, int]:
         return _answer(sock), sent
 
 
+@pytest.mark.serial  # the server's RSS and how soon it answers, with no other test beside it
 def test_a_running_server_refuses_large_bodies_without_reading_them(database_url, tmp_path):
     server = ServerProcess(database_url, tmp_path / "server", ADMIN)
     server.start()

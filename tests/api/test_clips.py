@@ -16,14 +16,13 @@ from app.render import ClipCache, prerender_domain, reference_policies
 from app.study.protocol import load_protocol
 from app.study.stages.rollout import rollout_of
 from tests.api.conftest import ADMIN, make_bot, new_participant
+from tests.shared import vase_pilot_clips
 
 
 @pytest.fixture(scope="module")
 def rendered(tmp_path_factory):
-    """Every picture of vase_pilot, pre-rendered once (top-down clips: a few seconds)."""
-    root = tmp_path_factory.mktemp("clips")
-    prerender_domain(load_protocol("vase_pilot").domain.load(), root, progress=False)
-    return root
+    """Every picture of vase_pilot, pre-rendered once per run (tests/shared.py)."""
+    return vase_pilot_clips(tmp_path_factory)
 
 
 @contextmanager

@@ -18,6 +18,7 @@ import httpx
 import pytest
 
 from tests.server import ServerProcess
+from tests.shared import vase_pilot_clips
 
 CHROMIUM = Path(os.environ.get("AFS_CHROMIUM", "/usr/bin/chromium"))
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
@@ -90,13 +91,10 @@ def server(tmp_path_factory) -> Iterator[Server]:
 
 @pytest.fixture(scope="session")
 def clip_server(tmp_path_factory) -> Iterator[Server]:
-    """A server started after every clip of ``vase_pilot`` was pre-rendered into its cache."""
-    from app.render import prerender_domain
-    from app.study.protocol import load_protocol
-
+    """A server started after every clip of ``vase_pilot`` was pre-rendered into its cache
+    (a copy of the run's pre-rendered clips, tests/shared.py)."""
     data_dir = tmp_path_factory.mktemp("e2e-clip-server")
-    prerender_domain(load_protocol("vase_pilot").domain.load(), data_dir / "clips",
-                     progress=False)
+    shutil.copytree(vase_pilot_clips(tmp_path_factory), data_dir / "clips")
     with _running(data_dir) as server:
         yield server
 

@@ -11,6 +11,7 @@ import pytest
 from app.cli import main
 from app.experiments.runner import TIME_COLUMNS
 from app.experiments.spec import DEFAULTS, METHOD_NAMES
+from tests.shared import shared_folder
 
 REQUIRED_COLUMNS = ["domain", "method", "variant", "budget", "trial", "penalty", "mild",
                     "severe", "cost", "train_penalty", "queries_total", "budget_used",
@@ -27,9 +28,11 @@ def _simulate(out: Path, *options: str) -> int:
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("simulate") / "quick"
-    assert _simulate(out, "--quick", "--jobs", "2") == 0
-    return out
+    """``simulate --quick``'s output, made once per run (tests/shared.py); read only."""
+    def build(folder: Path) -> None:
+        assert _simulate(folder / "quick", "--quick", "--jobs", "2") == 0
+
+    return shared_folder(tmp_path_factory, "simulate-quick", build) / "quick"
 
 
 def _results(out: Path) -> pd.DataFrame:
