@@ -12,7 +12,7 @@ from fastapi.testclient import TestClient
 
 from app.api.main import create_app
 from app.db.models import Study
-from app.render import ClipCache, prerender_domain, reference_policies
+from app.render import ClipCache, reference_policies
 from app.study.protocol import load_protocol
 from app.study.stages.rollout import rollout_of
 from tests.api.conftest import ADMIN, make_bot, new_participant
