@@ -11,9 +11,8 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-import pybullet as p
-import pybullet_data
 
+from app.render.bullet import p, pybullet_data
 from app.render.props import PARKED, Colour, Prop
 
 ARM_URDF = "kuka_iiwa/model.urdf"

@@ -12,7 +12,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
+
+from app.render.bullet import p
 
 
 @dataclass(frozen=True)

@@ -48,24 +48,13 @@ NAME_PATTERN = re.compile(r"([0-9a-f]{16})-[a-z0-9-]{1,48}-[0-9a-f]{16}\." + EXT
 
 
 def renderer_class(mdp: TabularMDP) -> type[Renderer]:
-    """The renderer that draws ``mdp``: the PyBullet arm for delivery, top-down for grids.
-
-    PyBullet (the ``render`` extra) is imported only here, when a domain other than a grid is
-    drawn, so everything else installs and runs without it.
-    """
+    """The renderer that draws ``mdp``: the PyBullet arm for delivery, top-down for grids."""
+    from app.render.delivery import DeliveryScene
     from app.render.topdown import GridRenderer
 
-    if mdp.name in GridRenderer.domains:
-        return GridRenderer
-    try:
-        from app.render.delivery import DeliveryScene
-    except ModuleNotFoundError as exc:
-        if exc.name not in ("pybullet", "pybullet_data"):
-            raise
-        raise ImportError(f"drawing the domain {mdp.name!r} needs PyBullet, which is not "
-                          "installed: pip install 'afs-study[render]'") from exc
-    if mdp.name in DeliveryScene.domains:
-        return DeliveryScene
+    for cls in (DeliveryScene, GridRenderer):
+        if mdp.name in cls.domains:
+            return cls
     raise ValueError(f"no renderer draws the domain {mdp.name!r}")
 
 

@@ -40,12 +40,12 @@ from collections.abc import Callable, Hashable
 from typing import Any
 
 import numpy as np
-import pybullet as p
 from PIL import Image, ImageDraw
 
 from app.afs.domains.base import TabularMDP
 from app.render.arm import Arm
 from app.render.base import ClipRequest, Renderer, RenderSettings, Step, draw_dotted_arrow
+from app.render.bullet import p
 from app.render.camera import Camera
 from app.render.layers import (
     Background,

@@ -15,8 +15,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
 
+from app.render.bullet import p
 from app.render.camera import Camera
 
 #: Lighting of every render (no cast shadows: they would not survive drawing in layers).

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pybullet_data
 from PIL import Image, ImageDraw, ImageFont
 
+from app.render.bullet import pybullet_data
 from app.render.props import Colour, Prop, Workshop, rgb255
 
 TOY_MESH = "teddy2_VHACD_CHs.obj"

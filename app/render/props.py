@@ -15,8 +15,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pybullet as p
 from PIL import Image
+
+from app.render.bullet import p
 
 Colour = tuple[float, float, float, float]
 #: Where parked bodies wait, far below the table and out of every camera's sight.

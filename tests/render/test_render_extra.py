@@ -1,32 +1,39 @@
-"""Without PyBullet (the ``render`` extra), grids still draw and delivery says what is missing."""
+"""Without PyBullet (the ``render`` extra), a server still serves pre-rendered delivery clips;
+only drawing needs it, and then says how to install it."""
 
 from __future__ import annotations
 
+import subprocess
 import sys
+import textwrap
+from pathlib import Path
 
-import pytest
+ROOT = Path(__file__).resolve().parents[2]
 
-from app.afs.domains import load_domain
-from app.render import renderer_class
-from app.render.topdown import GridRenderer
+WITHOUT_PYBULLET = textwrap.dedent("""
+    import sys
+    sys.modules["pybullet"] = sys.modules["pybullet_data"] = None  # imports of them fail
+
+    from app.afs.domains import load_domain
+    from app.render import ClipCache, RenderSettings, renderer_class
+
+    mdp = load_domain("delivery")
+    assert renderer_class(mdp).__name__ == "DeliveryScene"
+    cache = ClipCache(sys.argv[1])
+    assert cache.namer(mdp).scene  # clip names, as serving needs them
+    assert cache.index(mdp) is None  # nothing rendered: no index, and nothing drawn
+    try:
+        renderer_class(mdp)(mdp, RenderSettings(width=32, height=24))
+    except ImportError as exc:
+        assert "afs-study[render]" in str(exc), exc
+    else:
+        raise AssertionError("a delivery scene was drawn without PyBullet")
+    print("ok")
+""")
 
 
-@pytest.fixture
-def no_pybullet(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Imports of pybullet fail as on an install without the extra (restored afterwards)."""
-    for name in list(sys.modules):
-        if name.startswith("pybullet") or name in (
-                "app.render.delivery", "app.render.arm", "app.render.camera", "app.render.layers",
-                "app.render.looks", "app.render.props", "app.render.motion"):
-            monkeypatch.delitem(sys.modules, name)
-    monkeypatch.setitem(sys.modules, "pybullet", None)
-    monkeypatch.setitem(sys.modules, "pybullet_data", None)
-
-
-def test_a_grid_domain_draws_without_pybullet(no_pybullet: None) -> None:
-    assert renderer_class(load_domain("push")) is GridRenderer
-
-
-def test_the_delivery_domain_names_the_missing_extra(no_pybullet: None) -> None:
-    with pytest.raises(ImportError, match=r"afs-study\[render\]"):
-        renderer_class(load_domain("delivery"))
+def test_serving_needs_no_pybullet_and_drawing_names_the_extra(tmp_path: Path) -> None:
+    result = subprocess.run([sys.executable, "-c", WITHOUT_PYBULLET, str(tmp_path)], cwd=ROOT,
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "ok"
