@@ -9,9 +9,13 @@ COPY frontend ./frontend
 COPY study_protocols ./study_protocols
 RUN pip wheel --no-cache-dir --no-deps --wheel-dir /dist .
 
+# The wheel's dependencies at the versions of requirements.lock (the render extra too, so
+# `afs-study render` runs in the image).
 FROM python:3.11-slim
 COPY --from=build /dist /dist
-RUN pip install --no-cache-dir /dist/*.whl && rm -rf /dist \
+COPY requirements.lock /tmp/requirements.lock
+RUN pip install --no-cache-dir -c /tmp/requirements.lock "$(ls /dist/*.whl)[render]" \
+    && rm -rf /dist /tmp/requirements.lock \
     && useradd --system --uid 10001 --home-dir /data --no-create-home afs \
     && mkdir /data && chown afs:afs /data
 # /data holds the SQLite file (when no AFS_DATABASE_URL is given), the admin token and the

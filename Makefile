@@ -45,8 +45,11 @@ lint: install
 tests/e2e/node_modules/.package-lock.json: tests/e2e/package-lock.json
 	cd tests/e2e && npm ci --no-audit --no-fund --loglevel=error
 
-# Two workers (pytest-xdist); tests marked `serial` run alone once the others are done, and each
-# worker has its own PostgreSQL database (tests/conftest.py).
-PYTEST_ARGS ?= -n 2 --dist loadgroup --durations=25
+# Two workers (pytest-xdist, `--dist loadgroup`: the browser tests share one), each with its own
+# PostgreSQL database (tests/conftest.py); then the tests marked `serial`, alone. The slowest
+# 25 are named at the end of the first run. PYTEST_ARGS narrows both (e.g. to a folder).
+WORKERS ?= 2
+PYTEST_ARGS ?=
 test: lint tests/e2e/node_modules/.package-lock.json
-	$(BIN)/pytest $(PYTEST_ARGS)
+	$(BIN)/pytest -n $(WORKERS) --dist loadgroup -m "not serial" --durations=25 $(PYTEST_ARGS)
+	$(BIN)/pytest -m serial $(PYTEST_ARGS) || [ $$? -eq 5 ]
