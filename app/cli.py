@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from app.afs import demo
 from app.analysis import analyze_command, export_command
 from app.api import serve
+from app.db import migrate as migrate_command
 from app.experiments import command as simulate_command
 from app.render import command as render_command
 
@@ -24,6 +25,8 @@ def build_parser() -> argparse.ArgumentParser:
         "render", help="pre-render every robot clip a study of a domain can show"))
     serve.add_arguments(commands.add_parser(
         "serve", help="run the study server (SQLite by default, PostgreSQL via --database-url)"))
+    migrate_command.add_arguments(commands.add_parser(
+        "migrate", help="bring the database to the newest schema (once, before the hosts start)"))
     export_command.add_arguments(commands.add_parser(
         "export", help="write a study's exports (long, wide, per query, ...) and codebook"))
     analyze_command.add_arguments(commands.add_parser(

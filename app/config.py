@@ -5,7 +5,7 @@ from __future__ import annotations
 import secrets
 from functools import lru_cache
 from pathlib import Path
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -64,6 +64,16 @@ class Settings(BaseSettings):
     model_cache_size: int = Field(default=256, ge=0)
     domain_cache_size: int = Field(default=32, ge=1)
     participant_cache_size: int = Field(default=256, ge=0)
+    # Beyond one host (README, "Deploying on two machines"): each server process's database
+    # pool (PostgreSQL), how long a connection attempt and a wait for a pooled connection may
+    # take, the shared store of the rate limits (unset: the database), the log's format
+    # ("text" or "json", one object per line with its request id).
+    db_pool_size: int = Field(default=5, ge=1)
+    db_max_overflow: int = Field(default=5, ge=0)
+    db_connect_timeout: int = Field(default=5, ge=1)
+    db_pool_timeout: float = Field(default=10, gt=0)
+    redis_url: str = ""
+    log_format: Literal["text", "json"] = "text"
 
     def resolved_database_url(self) -> str:
         if self.database_url:

@@ -10,11 +10,12 @@ from fastapi.openapi.utils import get_openapi
 from pydantic.json_schema import models_json_schema
 
 from app.afs import memo
-from app.api import errors, headers
+from app.api import db_faults, errors, headers
+from app.api.capacity import Pool
 from app.api.console_auth import SessionPolicy
 from app.api.frontend import mount_static
 from app.api.limits import BodyLimitMiddleware
-from app.api.ratelimit import Limits
+from app.api.ratelimit_store import shared_limits
 from app.api.routes import (
     analysis,
     clips,
@@ -30,7 +31,7 @@ from app.api.routes import (
 from app.api.service import Runtime
 from app.api.timing import ServerTimingMiddleware
 from app.config import Settings, get_settings
-from app.db.session import make_engine, session_factory
+from app.db.session import session_factory
 from app.render import ClipCache
 from app.study.answers import ANSWER_MODELS
 from app.study.protocol import Protocol
@@ -52,13 +53,15 @@ def create_app(database_url: str, admin_token: str,
     trusted proxies) from ``settings`` (default: the environment's)."""
     app = FastAPI(title="afs-study", summary="Adaptive Feedback Selection study server",
                   version="0.1.0")
-    engine = make_engine(database_url)
+    settings = settings or get_settings()
+    engine = Pool.of(settings).engine(database_url)
     app.state.engine = engine
     app.state.session_factory = session_factory(engine)
     app.state.admin_token = admin_token
-    settings = settings or get_settings()
-    app.state.limits = Limits.of(settings.signin_per_minute, settings.join_per_address_per_hour,
-                                 settings.join_per_study_per_minute)
+    app.state.limits = shared_limits(settings.signin_per_minute,
+                                     settings.join_per_address_per_hour,
+                                     settings.join_per_study_per_minute, engine,
+                                     settings.redis_url)
     app.state.console_session = SessionPolicy(settings.console_session_hours,
                                               settings.cookie_secure)
     app.state.runtime = Runtime(base_url=base_url,
@@ -72,6 +75,7 @@ def create_app(database_url: str, admin_token: str,
         app.include_router(module.router)
     mount_static(app)
     errors.install(app)
+    db_faults.install(app, database_url)
     app.add_middleware(ServerTimingMiddleware)
     # Inside the headers' layer (which sees the client first), outside everything else, so that
     # no other part of the app reads a body over the limit.

@@ -5,8 +5,13 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+from typing import TYPE_CHECKING
 
+from app.api.capacity import usable_cpus
 from app.config import AdminToken, Settings, weak_admin_token_warning
+
+if TYPE_CHECKING:
+    from fastapi import FastAPI
 
 log = logging.getLogger("afs_study")
 
@@ -30,9 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import uvicorn
 
+    from app.api.capacity import Pool, check_connections
     from app.api.main import create_app
-    from app.api.service import add_participants, create_study
-    from app.db import crud
+    from app.db.migrate import one_host_at_a_time
     from app.db.session import run_migrations
 
     settings = Settings()
@@ -45,19 +50,11 @@ def run(args: argparse.Namespace) -> int:
     workers = worker_count(args.workers, url)
     admin = settings.resolved_admin_token()
     token = admin.token
-    run_migrations(url)
-    app = create_app(url, token, settings.base_url, settings=settings)
-    runtime = app.state.runtime
-    with app.state.session_factory() as session:
-        studies = crud.list_studies(session)
-        if not studies and not args.no_demo:
-            study = create_study(session, runtime, DEMO_PROTOCOL)
-            participant = add_participants(session, runtime, study, label="demo")[0]
-            print(f"Created the demo study {study.id} ({DEMO_PROTOCOL}).")
-            print(f"Participant link:  {runtime.participant_url(participant)}")
-        for study in crud.list_studies(session):
-            print(f"Study {study.id} ({study.protocol_name}): recruitment link "
-                  f"{settings.base_url}/join/{study.code}?PROLIFIC_PID=<id>")
+    with one_host_at_a_time(url):  # hosts started together migrate and seed once
+        run_migrations(url)
+        app = create_app(url, token, settings.base_url, settings=settings)
+        _first_start(app, settings.base_url, demo=not args.no_demo)
+    check_connections(app.state.engine, workers, Pool.of(settings))
     print(f"Experimenter console: {settings.base_url}/console ({_admin_token_line(admin)})")
     warning = weak_admin_token_warning(token)
     if warning:
@@ -78,6 +75,24 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _first_start(app: FastAPI, base_url: str, demo: bool) -> None:
+    """The demo study on an empty database (unless ``demo`` is false); the studies' links."""
+    from app.api.service import add_participants, create_study
+    from app.db import crud
+
+    runtime = app.state.runtime
+    with app.state.session_factory() as session:
+        studies = crud.list_studies(session)
+        if not studies and demo:
+            study = create_study(session, runtime, DEMO_PROTOCOL)
+            participant = add_participants(session, runtime, study, label="demo")[0]
+            print(f"Created the demo study {study.id} ({DEMO_PROTOCOL}).")
+            print(f"Participant link:  {runtime.participant_url(participant)}")
+        for study in crud.list_studies(session):
+            print(f"Study {study.id} ({study.protocol_name}): recruitment link "
+                  f"{base_url}/join/{study.code}?PROLIFIC_PID=<id>")
+
+
 def _admin_token_line(admin: AdminToken) -> str:
     """The token itself only when it was just made (after that it is in the file, not in
     every log of every start)."""
@@ -92,9 +107,10 @@ def worker_count(requested: int | None, database_url: str) -> int:
     On PostgreSQL, two per core: a request spends part of its time waiting on the database, and
     a learner retraining holds its process's interpreter lock, so with one process a plain step
     waits behind every retrain (``benchmarks/api_load.py``, 20 participants, 2 cores: plain
-    steps' p95 54-56 ms with one process, 40-47 ms with four). SQLite gets one: a participant's
-    requests are serialised by a lock inside the process, and SQLite has no row lock to do it
-    across processes.
+    steps' p95 54-56 ms with one process, 40-47 ms with four). The cores are those the process
+    may use (``capacity.usable_cpus``: affinity and cgroup quota), not the machine's. SQLite
+    gets one: a participant's requests are serialised by a lock inside the process, and SQLite
+    has no row lock to do it across processes.
     """
     if requested is None:
         env = os.environ.get("AFS_WORKERS")
@@ -105,7 +121,7 @@ def worker_count(requested: int | None, database_url: str) -> int:
                 raise ValueError(f"AFS_WORKERS must be a whole number, not {env!r}") from None
     sqlite = database_url.startswith("sqlite")
     if requested is None:
-        return 1 if sqlite else 2 * (os.cpu_count() or 1)
+        return 1 if sqlite else 2 * usable_cpus()
     if requested < 1:
         raise ValueError(f"--workers must be at least 1, not {requested}")
     if requested > 1 and sqlite:

@@ -12,12 +12,16 @@ from app.resources import resource_dir
 MIGRATIONS = resource_dir("migrations")
 
 
-def make_engine(url: str) -> Engine:
-    """An engine for ``url``; SQLite gets foreign keys and write-ahead logging."""
+def make_engine(url: str, *, pool_size: int = 5, max_overflow: int = 5,
+                pool_timeout: float = 10, connect_timeout: int = 5) -> Engine:
+    """An engine for ``url``; SQLite gets foreign keys and write-ahead logging; PostgreSQL a
+    pool of ``pool_size`` (+ ``max_overflow``) connections (``app.api.capacity``)."""
     if url.startswith("postgresql://"):
         url = "postgresql+psycopg://" + url.removeprefix("postgresql://")
     if not url.startswith("sqlite"):
-        return create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=20)
+        return create_engine(url, pool_pre_ping=True, pool_size=pool_size,
+                             max_overflow=max_overflow, pool_timeout=pool_timeout,
+                             connect_args={"connect_timeout": connect_timeout})
     engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30})
 
     @event.listens_for(engine, "connect")

@@ -18,7 +18,7 @@ def _no_env(monkeypatch):
 
 
 def test_sqlite_runs_one_process_and_postgresql_two_per_core(monkeypatch):
-    monkeypatch.setattr("os.cpu_count", lambda: 3)
+    monkeypatch.setattr("app.api.serve.usable_cpus", lambda: 3)
     assert worker_count(None, SQLITE) == 1
     assert worker_count(None, POSTGRES) == 6
     assert worker_count(2, POSTGRES) == 2
