@@ -165,3 +165,25 @@ def test_console_end_to_end(server, page, shots):
     as_participant = httpx.get(f"{server.base_url}/api/studies/{study_id}/export/wide.csv",
                                headers={"Authorization": f"Bearer {token}"})
     assert as_participant.status_code == 403
+
+
+def test_a_banner_shows_while_the_database_is_away(server, page):
+    study = server.api.post("/api/studies", json={"protocol": "vase_pilot"}).json()
+    page.goto(f"{server.base_url}/console/signin")
+    page.fill("#token", ADMIN_TOKEN)
+    page.click("#signin-form button[type=submit]")
+    page.wait_for_url(f"{server.base_url}/console")
+    page.goto(f"{server.base_url}/console/studies/{study['id']}")
+    page.wait_for_selector("#conditions tbody tr")
+    assert page.locator("#connection-banner").count() == 0
+
+    def unavailable(route):
+        route.fulfill(status=503, headers={"Retry-After": "2"}, content_type="application/json",
+                      body='{"detail": "the database cannot be reached just now"}')
+
+    page.route(f"**/api/studies/{study['id']}", unavailable)
+    banner = page.locator("#connection-banner")
+    banner.wait_for()  # at the page's next poll
+    assert "database" in banner.inner_text()
+    page.unroute(f"**/api/studies/{study['id']}")
+    banner.wait_for(state="detached")

@@ -168,7 +168,7 @@ def test_double_click_submits_once(server, page):
     assert len(responses) == 1
 
 
-def test_lost_connection_shows_retry_message(server, page, artifacts):
+def test_lost_connection_is_retried_until_it_is_back(server, page, artifacts):
     participant = server.new_participant()
     # The first load fails: a message and a Retry button, never a blank page.
     page.route("**/api/session/*/step", lambda route: route.abort("internetdisconnected"))
@@ -178,10 +178,9 @@ def test_lost_connection_shows_retry_message(server, page, artifacts):
     assert "connection" in notice.inner_text()
     assert page.inner_text("#step").strip()
     page.unroute("**/api/session/*/step")
-    notice.get_by_role("button", name="Retry").click()
-    wait_for_step(page, 1)
+    wait_for_step(page, 1)  # tried again by itself
     assert notice.inner_text() == ""
-    # An answer that cannot be sent: the step stays, with the message; Retry sends it.
+    # An answer that cannot be sent: the step stays, with the message, and goes by itself.
     page.route("**/api/session/*/step/*", lambda route: route.abort("internetdisconnected"))
     page.click('#step [data-action="agree"]')
     notice.get_by_role("button", name="Retry").wait_for()
@@ -190,9 +189,24 @@ def test_lost_connection_shows_retry_message(server, page, artifacts):
     assert page.locator('#step [data-action="agree"]').is_enabled()
     screenshot(page, artifacts, "desktop-connection-lost")
     page.unroute("**/api/session/*/step/*")
-    notice.get_by_role("button", name="Retry").click()
     wait_for_step(page, 2)
     assert server.step(participant["token"])["step_id"] == 2
+    # The server's 503 (its database is away): the same answer again after Retry-After.
+    unavailable = []
+
+    def once_unavailable(route):
+        if unavailable:
+            route.continue_()
+            return
+        unavailable.append(route.request.post_data)
+        route.fulfill(status=503, headers={"Retry-After": "1"}, content_type="application/json",
+                      body='{"detail": "the database cannot be reached just now"}')
+
+    page.route("**/api/session/*/step/*", once_unavailable)
+    page.click('#step [data-action="continue"]')
+    wait_for_step(page, 3)
+    assert len(unavailable) == 1
+    assert server.step(participant["token"])["step_id"] == 3
     assert not page.js_errors
 
 

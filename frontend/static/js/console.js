@@ -30,7 +30,15 @@ export async function api(path, { method = "GET", body, text, type = "applicatio
     options.headers["Content-Type"] = type;
     options.body = text;
   }
-  const response = await fetch(path, options);
+  let response;
+  try {
+    response = await fetch(path, options);
+  } catch (error) {
+    connectionBanner("The study server cannot be reached (the network or the server is down).");
+    throw error;
+  }
+  connectionBanner(response.status === 503 ? "The study server cannot reach its database just " +
+    "now. Participants' pages wait and send their answers again by themselves." : null);
   if (response.status === 401 || response.status === 403) {
     if (!location.pathname.startsWith("/console/signin")) {
       location.assign("/console/signin?next=" + encodeURIComponent(location.pathname));
@@ -115,6 +123,20 @@ export function niceTicks(lo, hi, count = 5) {
 
 export function num(x, digits = 2) {
   return x === null || x === undefined || Number.isNaN(x) ? "–" : Number(x).toFixed(digits);
+}
+
+/* A banner on top of every console page while the server or its database is away (null: gone). */
+export function connectionBanner(message) {
+  let node = document.getElementById("connection-banner");
+  if (!message) {
+    if (node) node.remove();
+    return;
+  }
+  if (!node) {
+    node = el("div", { id: "connection-banner", class: "connection-banner", role: "alert" });
+    document.body.prepend(node);
+  }
+  node.textContent = message;
 }
 
 export function toast(message, isError = false) {

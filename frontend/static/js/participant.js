@@ -15,6 +15,7 @@ import { renderInstructions } from "./participant_instructions.js";
 import { renderQuery } from "./participant_query.js";
 import { renderQuestionnaire } from "./participant_questionnaire.js";
 import { renderRollout } from "./participant_rollout.js";
+import { connectionLostText, reconnectDelay } from "./participant_reconnect.js";
 import { smoothProgress } from "./participant_store.js";
 import { el, keyLabel, prose } from "./participant_util.js";
 
@@ -49,6 +50,8 @@ class StudyPage {
     this.view = null;
     this.busy = false;
     this.pending = null; // the request to send again on Retry
+    this.attempts = 0; // requests lost in a row (the network, or a 503)
+    this.retryTimer = null;
     this.shortcuts = new Map();
     this.selected = null; // the button a key picked, sent by Enter
     this.stopped = false; // paused, withdrawn or closed: a page that says so
@@ -79,7 +82,8 @@ class StudyPage {
       });
       let data = null;
       try { data = await response.json(); } catch { data = null; }
-      return { status: response.status, data };
+      return { status: response.status, data,
+        retryAfter: Number(response.headers.get("Retry-After")) || 0 };
     } catch (error) {
       throw new NetworkError(String(error));
     } finally {
@@ -105,14 +109,11 @@ class StudyPage {
       this.statusEl.textContent = "";
       this.setBusy(false);
     }
-    if (result === null) {
-      this.showProblem(request.body ?
-        "Your answer could not be sent: the connection to the study server was lost. " +
-        "Nothing is lost: check your internet connection and press Retry." :
-        "The study could not be loaded: the connection to the study server was lost. " +
-        "Check your internet connection and press Retry.", { retry: true });
+    if (result === null || result.status === 503) {
+      this.reconnect(request, result);
       return;
     }
+    this.attempts = 0;
     this.handle(result, request);
   }
 
@@ -155,7 +156,17 @@ class StudyPage {
   }
 
   retry() {
+    clearTimeout(this.retryTimer);
     if (this.pending) this.perform(this.pending);
+  }
+
+  // Connection lost: say so, and send the same request again after a growing wait.
+  reconnect(request, result) {
+    this.attempts += 1;
+    const delay = reconnectDelay(this.attempts, result ? result.retryAfter : 0);
+    this.showProblem(connectionLostText(Boolean(request.body), delay), { retry: true });
+    clearTimeout(this.retryTimer);
+    this.retryTimer = setTimeout(() => this.retry(), delay);
   }
 
   answer(body) {
