@@ -56,6 +56,7 @@ def create_app(database_url: str, admin_token: str,
     settings = settings or get_settings()
     engine = Pool.of(settings).engine(database_url)
     app.state.engine = engine
+    app.state.database_url = database_url  # for the report process (app.api.report_jobs)
     app.state.session_factory = session_factory(engine)
     app.state.admin_token = admin_token
     app.state.limits = shared_limits(settings.signin_per_minute,
