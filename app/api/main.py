@@ -10,9 +10,10 @@ from fastapi.openapi.utils import get_openapi
 from pydantic.json_schema import models_json_schema
 
 from app.afs import memo
-from app.api import db_faults, errors, headers
+from app.api import db_faults, errors, headers, observability
 from app.api.capacity import Pool
 from app.api.console_auth import SessionPolicy
+from app.api.deps import CurrentAdmin
 from app.api.frontend import mount_static
 from app.api.limits import BodyLimitMiddleware
 from app.api.ratelimit_store import shared_limits
@@ -77,6 +78,7 @@ def create_app(database_url: str, admin_token: str,
     mount_static(app)
     errors.install(app)
     db_faults.install(app, database_url)
+    observability.install(app, CurrentAdmin)
     app.add_middleware(ServerTimingMiddleware)
     # Inside the headers' layer (which sees the client first), outside everything else, so that
     # no other part of the app reads a body over the limit.

@@ -37,6 +37,7 @@ def run(args: argparse.Namespace) -> int:
 
     from app.api.capacity import Pool, check_connections
     from app.api.main import create_app
+    from app.api.observability import log_config
     from app.db.migrate import one_host_at_a_time
     from app.db.session import run_migrations
 
@@ -63,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"Experimenter API:     {settings.base_url}/docs  (Authorization: Bearer <token>)")
     print(f"Server processes:     {workers}")
     app.state.engine.dispose()
+    _metrics_folder(settings, workers)
     # The workers build their own app from the same settings (app.api.asgi).
     os.environ.update(AFS_DATABASE_URL=url, AFS_ADMIN_TOKEN=token,
                       AFS_BASE_URL=settings.base_url, AFS_DATA_DIR=str(settings.data_dir),
@@ -71,8 +73,21 @@ def run(args: argparse.Namespace) -> int:
     # app believes them only from AFS_TRUSTED_PROXIES (app.api.headers).
     uvicorn.run("app.api.asgi:app_from_settings", factory=True, host=args.host,
                 port=args.port, workers=workers, log_level="info", proxy_headers=False,
+                log_config=log_config(settings.log_format) or uvicorn.config.LOGGING_CONFIG,
                 **_worker_patience())
     return 0
+
+
+def _metrics_folder(settings: Settings, workers: int) -> None:
+    """Several workers write their metrics into a folder a scrape sums (emptied at start)."""
+    if workers < 2:
+        return
+    import shutil
+
+    folder = settings.data_dir / "metrics"
+    shutil.rmtree(folder, ignore_errors=True)
+    folder.mkdir(parents=True)
+    os.environ["PROMETHEUS_MULTIPROC_DIR"] = str(folder.resolve())
 
 
 def _first_start(app: FastAPI, base_url: str, demo: bool) -> None:

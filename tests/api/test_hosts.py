@@ -14,6 +14,7 @@ from __future__ import annotations
 import csv
 import io
 import itertools
+import json
 import threading
 from collections import defaultdict
 from collections.abc import Iterator
@@ -85,13 +86,14 @@ def test_two_hosts_survive_a_database_outage(cluster, tmp_path):
     env = {"AFS_JOIN_PER_STUDY_PER_MINUTE": str(JOINS_PER_MINUTE),
            "AFS_SIGNIN_PER_MINUTE": str(SIGNINS_PER_MINUTE),
            "AFS_JOIN_PER_ADDRESS_PER_HOUR": "1000"}
-    hosts = [ServerProcess(cluster.url, tmp_path / f"host{i}", ADMIN, ["--workers", "2"], env)
-             for i in range(2)]
+    hosts = [ServerProcess(cluster.url, tmp_path / f"host{i}", ADMIN, ["--workers", "2"],
+                           {**env, "AFS_LOG_FORMAT": ("text", "json")[i]}) for i in range(2)]
     try:
         _start_together(hosts)
         with httpx.Client(timeout=60) as client:
             _walk_through_an_outage(client, cluster, [h.url for h in hosts])
             _limits_hold_across_hosts(client, cluster, [h.url for h in hosts])
+            metrics = [client.get(f"{h.url}/metrics", headers=AUTH).text for h in hosts]
     finally:
         for host in hosts:
             host.stop()
@@ -99,6 +101,14 @@ def test_two_hosts_survive_a_database_outage(cluster, tmp_path):
     for log in logs:
         assert "Traceback" not in log, log[-3000:]
     assert any("database unavailable" in log for log in logs)
+    # Each host's scrape sums its two workers: the outage's 503s are counted by route.
+    for text_ in metrics:
+        assert 'route="/api/session/{token}/step/{step_id}",status="503"' in text_
+        assert "afs_database_errors_total" in text_
+    # The JSON host: its log lines are objects with the request id.
+    entries = [json.loads(line) for line in logs[1].splitlines() if line.startswith("{")]
+    faults = [e for e in entries if "database unavailable" in e["message"]]
+    assert faults and all(len(e["request_id"]) == 32 for e in faults)
 
 
 def _walk_through_an_outage(client: httpx.Client, cluster: PrivateCluster,
