@@ -20,6 +20,8 @@ ENV AFS_DATA_DIR=/data
 WORKDIR /data
 USER afs
 EXPOSE 8000
-HEALTHCHECK --interval=10s --timeout=3s --start-period=60s \
-    CMD ["python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=2)"]
+# A worker loads every study's domain before it answers (up to two minutes on a busy machine);
+# /readyz also asks the database.
+HEALTHCHECK --interval=10s --timeout=5s --start-period=180s \
+    CMD ["python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/readyz', timeout=3)"]
 CMD ["afs-study", "serve", "--host", "0.0.0.0", "--port", "8000"]

@@ -1,13 +1,24 @@
-# The study server with PostgreSQL. `docker compose up`, then open http://localhost:8000.
-# The image installs the built wheel and runs as an unprivileged user (see the Dockerfile). The
-# admin token is printed when it is generated at the first start, and kept in the app-data volume
-# (or set AFS_ADMIN_TOKEN below).
+# The study server with PostgreSQL on one machine. Copy .env.example to .env and set its
+# password and admin token, then `docker compose up`, and open http://localhost:8000.
+#
+# Order of start: the database; then `migrate` (the schema, once) and `render` (every robot clip
+# of the shipped study, into the app-data volume; it finishes at once when they are there
+# already); then the app, which a proxy or orchestrator may send traffic to once /readyz says
+# 200. Two app hosts on one database behind a proxy: docker-compose.two-hosts.yml.
+x-app: &app
+  build: .
+  env_file: .env
+  environment:
+    AFS_DATABASE_URL: postgresql+psycopg://afs:${POSTGRES_PASSWORD:?set it in .env}@db:5432/afs_study
+  volumes:
+    - app-data:/data  # owned by the image's user: a new named volume copies /data's owner
+
 services:
   db:
     image: postgres:15
     environment:
       POSTGRES_USER: afs
-      POSTGRES_PASSWORD: afs
+      POSTGRES_PASSWORD: ${POSTGRES_PASSWORD:?set it in .env}
       POSTGRES_DB: afs_study
     volumes:
       - db-data:/var/lib/postgresql/data
@@ -16,26 +27,40 @@ services:
       interval: 2s
       timeout: 3s
       retries: 30
+    restart: unless-stopped
 
-  app:
-    build: .
+  migrate:
+    <<: *app
+    command: ["afs-study", "migrate"]
     depends_on:
       db:
         condition: service_healthy
-    environment:
-      AFS_DATABASE_URL: postgresql+psycopg://afs:afs@db:5432/afs_study
-      AFS_BASE_URL: http://localhost:8000
-      # AFS_ADMIN_TOKEN: a random string of at least 32 characters
-      # Behind a TLS proxy: the console's cookie Secure, and the proxy's forwarded headers
-      # believed (the client's address for the rate limits, https for the cookie).
-      # AFS_COOKIE_SECURE: "true"
-      # AFS_TRUSTED_PROXIES: "172.16.0.0/12"
-      # Server processes: two per CPU core by default on PostgreSQL.
-      # AFS_WORKERS: "4"
+    restart: "no"
+
+  render:
+    <<: *app
+    command: ["afs-study", "render", "--protocol", "kinova_delivery", "--jobs", "2",
+              "--no-progress"]
+    restart: "no"
+
+  app:
+    <<: *app
+    depends_on:
+      migrate:
+        condition: service_completed_successfully
+      render:
+        condition: service_completed_successfully
     ports:
       - "8000:8000"
-    volumes:
-      - app-data:/data  # owned by the image's user: a new named volume copies /data's owner
+    # A worker loads every study's domain before it answers (up to two minutes on a busy
+    # machine), so the health check's start period is longer than that; readiness includes
+    # the database.
+    healthcheck:
+      test: ["CMD", "python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/readyz', timeout=3)"]
+      interval: 10s
+      timeout: 5s
+      start_period: 180s
+      retries: 3
     restart: unless-stopped
 
 volumes:
