@@ -14,6 +14,10 @@ human (``api_load.walk``: one thread each, a think time before every answer), th
 
     .venv/bin/python benchmarks/soak.py --database-url postgresql://postgres@127.0.0.1/afs_soak
 
+``--hosts 2`` starts two such servers on the one database (as two app machines behind a
+proxy would be) and sends participant i to host i mod 2; the figures then cover every worker
+of every host.
+
 The database may hold earlier studies; the soak adds one of its own.
 """
 
@@ -121,7 +125,8 @@ def monitor(pids: list[int], stop: threading.Event, every: float) -> None:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--database-url", required=True, help="PostgreSQL URL")
-    parser.add_argument("--workers", type=int, default=4)
+    parser.add_argument("--workers", type=int, default=4, help="worker processes per host")
+    parser.add_argument("--hosts", type=int, default=1, help="servers on the one database")
     parser.add_argument("--protocol", default="kinova_delivery")
     parser.add_argument("--participants", type=int, default=200)
     parser.add_argument("--arrival", type=float, default=600,
@@ -138,36 +143,45 @@ def main() -> int:
     token = secrets.token_urlsafe(32)
     auth = {"Authorization": f"Bearer {token}"}
     with tempfile.TemporaryDirectory() as folder:
-        server, url = start_server(args.database_url, args.workers, Path(folder), token)
+        servers = []
         try:
-            pids = worker_pids(server.pid)
+            for h in range(args.hosts):
+                (Path(folder) / f"host{h}").mkdir()
+                servers.append(start_server(args.database_url, args.workers,
+                                            Path(folder) / f"host{h}", token))
+            urls = [url for _, url in servers]
+            url = urls[0]
+            pids = sorted(p for server, _ in servers for p in worker_pids(server.pid))
             launch = rss_mb(pids)
             study = httpx.post(f"{url}/api/studies", json={"protocol": args.protocol},
                                headers=auth, timeout=60).raise_for_status().json()
             created = httpx.post(f"{url}/api/studies/{study['id']}/participants",
                                  json={"count": args.participants}, headers=auth,
                                  timeout=120).raise_for_status().json()
-            warm_up(url, [p["token"] for p in created], 8 * args.workers)
+            for host_url in urls:
+                warm_up(host_url, [p["token"] for p in created], 8 * args.workers)
             start = rss_mb(pids)
             share, count, longest = machine_pauses(5.0)
             print(f"{args.participants} participants, arriving over {args.arrival:g} s, mean "
-                  f"think time {args.think:g} s; {args.workers} workers {pids}; load average "
+                  f"think time {args.think:g} s; {args.hosts} host(s) of {args.workers} "
+                  f"workers {pids}; load average "
                   f"{os.getloadavg()[0]:.1f} at the start; a busy loop lost {100 * share:.1f}% "
                   f"of 5 s to {count} pauses over 2 ms (longest {1000 * longest:.0f} ms)",
                   flush=True)
             cpu = cpu_seconds(pids)
-            samples, wall, loads = run_sessions(url, created, args, pids)
+            samples, wall, loads = run_sessions(urls, created, args, pids)
             cpu = cpu_seconds(pids) - cpu
             time.sleep(args.settle)
             end = rss_mb(pids)
-            alive = worker_pids(server.pid)
+            alive = sorted(p for server, _ in servers for p in worker_pids(server.pid))
         finally:
-            server.terminate()
-            server.wait(60)
+            for server, _ in servers:
+                server.terminate()
+                server.wait(60)
     return report(args, pids, alive, launch, start, end, samples, wall, loads, cpu)
 
 
-def run_sessions(url: str, created: list[dict], args: argparse.Namespace,
+def run_sessions(urls: list[str], created: list[dict], args: argparse.Namespace,
                  pids: list[int]) -> tuple[list[Sample], float, list[float]]:
     """Every participant's session (started at a random moment of the arrival window)."""
     offsets = np.random.default_rng(0).uniform(0, args.arrival, len(created))
@@ -178,8 +192,8 @@ def run_sessions(url: str, created: list[dict], args: argparse.Namespace,
 
     def session(i: int) -> list[Sample]:
         time.sleep(offsets[i])
-        walked = walk(url, created[i]["token"], i, args.protocol, 10_000, float("inf"),
-                      args.think)
+        walked = walk(urls[i % len(urls)], created[i]["token"], i, args.protocol, 10_000,
+                      float("inf"), args.think)
         loads.append(os.getloadavg()[0])
         return walked
 
