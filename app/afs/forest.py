@@ -17,7 +17,9 @@ and predicts as its ``predict`` does:
   sample is drawn over the expanded examples and summed per distinct row;
 * each tree built by scikit-learn's own Cython builder (criterion, best splitter, depth-first
   builder), with the parameter values ``DecisionTreeClassifier._fit`` derives;
-* the class of highest mean tree probability.
+* the class of highest mean tree probability, an exact tie going to the more severe label
+  (``app.afs.labels.highest_score_label``; scikit-learn's ``predict`` gives it to the first
+  class, so the reference is its ``predict_proba`` under that rule).
 
 **Trees that need not be built.** A tree that grows until its leaves are pure (with
 ``min_samples_leaf = 1``, no depth limit that can bind, and either every distinct training row
@@ -47,6 +49,7 @@ import numpy as np
 from sklearn.ensemble import RandomForestClassifier
 from sklearn.tree import DecisionTreeClassifier
 
+from app.afs.labels import highest_score_label
 from app.afs.memo import memoised
 
 _INT32_MAX = np.iinfo(np.int32).max  # scikit-learn's bound for per-tree seeds and max_depth
@@ -193,7 +196,8 @@ class FittedForest:
         return proba
 
     def predict(self, X: np.ndarray) -> np.ndarray:
-        """The class of highest mean tree probability for each row of X."""
+        """The class of highest mean tree probability for each row of X (exact ties: the
+        more severe label)."""
         if len(self.classes_) == 1:  # every tree predicts the only class
             return np.full(len(X), self.classes_[0])
         known = np.array([self.data.row_index.get(tuple(r), -1) for r in np.asarray(X).tolist()],
@@ -205,7 +209,7 @@ class FittedForest:
             for t in range(self.recipe.n_estimators):
                 proba += self._tree_proba(t, X32, known)
         proba /= self.recipe.n_estimators
-        return self.classes_.take(np.argmax(proba, axis=1), axis=0)
+        return highest_score_label(proba, self.classes_)
 
     def _tree_is_pure(self, t: int) -> bool:
         if self._always_pure:

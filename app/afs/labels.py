@@ -35,3 +35,30 @@ def label_from_name(name: str) -> Label:
         return Label(LABEL_NAMES.index(name))
     except ValueError:
         raise ValueError(f"unknown NSE label {name!r}; expected one of {LABEL_NAMES}") from None
+
+
+def highest_score_label(scores: np.ndarray, classes: np.ndarray) -> np.ndarray:
+    """The label of highest score in each row; an exact tie goes to the MORE SEVERE label.
+
+    The one tie rule of the NSE model, used wherever a label is decided from label weights:
+    a forest's mean class probabilities (prediction), a training row's label counts (what
+    "the row's label" means when its fit is measured) and the cross-validation's predictions.
+    When the evidence for "safe" and "severe" is equal, the penalty that plans as if the NSE
+    were real errs on the safe side (a mispredicted NSE costs a detour, a missed one the
+    side effect); the first-class rule of ``argmax`` instead gave every tie to "safe".
+
+    Parameters
+    ----------
+    scores : ndarray, shape (n, k)
+        Weights of the ``k`` labels in ``classes`` for each row (probabilities or counts).
+    classes : ndarray of int, shape (k,)
+        The label codes of the columns, in increasing order (more severe = larger code).
+
+    Returns
+    -------
+    ndarray of int, shape (n,)
+    """
+    scores = np.asarray(scores)
+    last = scores.shape[1] - 1
+    # argmax takes the first maximum; on the reversed columns that is the last, most severe.
+    return np.asarray(classes).take(last - np.argmax(scores[:, ::-1], axis=1), axis=0)

@@ -6,8 +6,11 @@ their multiplicities, and every computation here is the one scikit-learn does on
 examples:
 
 ``RandomizedSearchCV(RandomForestClassifier(random_state=forest_seed), space, n_iter=n_iter,
-scoring="neg_mean_squared_error", cv=KFold(cv, shuffle=True, random_state=cv_seed),
+scoring=tie_rule_neg_mse, cv=KFold(cv, shuffle=True, random_state=cv_seed),
 refit=False, random_state=search_seed).fit(X_expanded, y_expanded)``
+
+where ``tie_rule_neg_mse`` is ``neg_mean_squared_error`` of predictions whose exact ties go to
+the more severe label (``app.afs.labels.highest_score_label``, the model's one tie rule)
 
 (same candidates, folds over the examples, forests, scores and winner; ``tests/afs`` checks
 it). Folding over examples, not over distinct rows, is what makes the search reward a model
@@ -37,6 +40,7 @@ from app.afs.forest import (
     forest_recipe,
     weights_are_exact,
 )
+from app.afs.labels import highest_score_label
 from app.afs.memo import LRUCache, register
 
 SearchResults = tuple[tuple[dict[str, Any], float], ...]
@@ -109,7 +113,7 @@ def sklearn_randomized_search(X: np.ndarray, y: np.ndarray, counts: np.ndarray,
     X_expanded, y_expanded = np.repeat(X, counts, axis=0), np.repeat(y, counts)
     search = RandomizedSearchCV(
         RandomForestClassifier(random_state=forest_seed), space, n_iter=n_iter,
-        scoring="neg_mean_squared_error",  # max of -MSE: the LOWEST error wins (paper)
+        scoring=tie_rule_neg_mse,  # max of -MSE: the LOWEST error wins (paper)
         cv=KFold(n_splits=cv, shuffle=True, random_state=cv_seed),
         refit=False, random_state=search_seed)
     with config_context(assume_finite=True):
@@ -117,6 +121,12 @@ def sklearn_randomized_search(X: np.ndarray, y: np.ndarray, counts: np.ndarray,
     return dict(search.best_params_), tuple(zip(
         search.cv_results_["params"], (-search.cv_results_["mean_test_score"]).tolist(),
         strict=True))
+
+
+def tie_rule_neg_mse(estimator: Any, X: np.ndarray, y: np.ndarray) -> float:
+    """scikit-learn's ``neg_mean_squared_error`` of the predictions under the model's tie rule."""
+    predicted = highest_score_label(estimator.predict_proba(X), estimator.classes_)
+    return -float(np.mean((y - predicted) ** 2))
 
 
 def sampled_candidates(space: Mapping[str, Any], n_iter: int, seed: int) -> list[dict]:

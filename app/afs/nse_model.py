@@ -42,7 +42,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from app.afs.forest import FittedForest, forest_recipe
 from app.afs.forest import unique_rows as _unique_rows
-from app.afs.labels import N_LABELS
+from app.afs.labels import N_LABELS, highest_score_label
 from app.afs.memo import LRUCache
 from app.afs.model_search import randomized_search, space_key
 
@@ -225,7 +225,9 @@ class _FinalForest:
         return self._forest
 
     def predict(self, X: np.ndarray) -> np.ndarray:
-        return (self.forest if self._trees is None else self._trees).predict(X)
+        if self._trees is None:
+            return highest_score_label(self.forest.predict_proba(X), self.forest.classes_)
+        return self._trees.predict(X)
 
 
 def weighted_training_set(X: np.ndarray, y: np.ndarray, counts: np.ndarray | None = None
@@ -264,9 +266,8 @@ def majority_agreement(model: NSEClassifier, X: np.ndarray, y: np.ndarray,
     rows, row_of = _unique_rows(X_p)
     votes = np.zeros((len(rows), N_LABELS), dtype=np.int64)
     np.add.at(votes, (row_of, y_p), c_p)
-    predicted = model.predict(rows)
-    top = votes.max(axis=1)
-    return float(np.mean(votes[np.arange(len(rows)), predicted] == top))
+    target = highest_score_label(votes, np.arange(N_LABELS))
+    return float(np.mean(model.predict(rows) == target))
 
 
 def predict_table(model: NSEClassifier | None, sa_features: np.ndarray,

@@ -11,7 +11,7 @@ from sklearn.exceptions import NotFittedError
 from app.afs import model_search
 from app.afs.domains import DOMAIN_NAMES, load_domain
 from app.afs.forest import FittedForest, forest_predict, forest_recipe, unique_rows
-from app.afs.labels import Label
+from app.afs.labels import Label, highest_score_label
 from app.afs.learner import LearnerConfig
 from app.afs.nse_model import (
     DEFAULT_N_ITER,
@@ -36,6 +36,11 @@ def _true_label(X: np.ndarray) -> np.ndarray:
     """Severe when pushing (a < 2) a box onto h, mild when pushing a box elsewhere."""
     pushing_box = (X[:, 0] == 1) & (X[:, 3] < 2)
     return np.where(pushing_box & (X[:, 2] == 1), 2, np.where(pushing_box, 1, 0))
+
+
+def _sklearn_predict(model, X: np.ndarray) -> np.ndarray:
+    """A scikit-learn classifier's prediction under the NSE model's tie rule."""
+    return highest_score_label(model.predict_proba(X), model.classes_)
 
 
 def _sample(rng: np.random.Generator, n: int, noise: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -179,23 +184,50 @@ def test_weighted_training_set_counts_each_row_and_label() -> None:
     np.testing.assert_array_equal(weighted, [2, 3, 1, 1])  # the zero count is dropped
 
 
-def test_majority_agreement_counts_ties_as_reproduced() -> None:
+def test_majority_agreement_takes_the_more_severe_label_of_a_tie() -> None:
     X = np.array([[0], [0], [0], [1], [1], [2]])
     y = np.array([2, 2, 0, 0, 1, 1])
 
     class Constant:
-        def predict(self, rows):
-            return np.zeros(len(rows), dtype=int)
+        def __init__(self, label: int) -> None:
+            self.label = label
 
-    # Row 0: majority 2 (wrong); row 1: tie 0/1 (0 is one of them); row 2: label 1 (wrong).
-    assert majority_agreement(Constant(), X, y) == pytest.approx(1 / 3)
+        def predict(self, rows):
+            return np.full(len(rows), self.label)
+
+    # Row 0: majority 2; row 1: tie 0/1, its label is 1 (the more severe); row 2: label 1.
+    assert majority_agreement(Constant(0), X, y) == 0.0
+    assert majority_agreement(Constant(1), X, y) == pytest.approx(2 / 3)
+    assert majority_agreement(Constant(2), X, y) == pytest.approx(1 / 3)
+
+
+def test_a_tied_row_is_predicted_as_the_more_severe_label() -> None:
+    """Issue 21: 119 safe and 119 severe labels on one row (push) were predicted safe."""
+    X = np.array([[1, 0, 1]] * 238 + [[0, 0, 0]] * 50 + [[1, 1, 1]] * 30)
+    y = np.array([0] * 119 + [2] * 119 + [0] * 50 + [1] * 30)
+    # without bootstrap every tree sees the tie itself (a bootstrap sample breaks it at random)
+    space = {**DEFAULT_PARAM_DISTRIBUTIONS, "bootstrap": [False]}
+    model = NSEClassifier(param_distributions=space, random_state=3).fit(X, y)
+    assert model.predict(np.array([[1, 0, 1], [0, 0, 0], [1, 1, 1]])).tolist() == [2, 0, 1]
+    assert majority_agreement(model, X, y) == 1.0  # training and prediction, one rule
+    # the rule decides exact ties only: one more safe label makes the row safe
+    X1, y1 = np.vstack([X, [[1, 0, 1]]]), np.append(y, 0)
+    refit = NSEClassifier(param_distributions=space, random_state=3).fit(X1, y1)
+    assert refit.predict(np.array([[1, 0, 1]]))[0] == 0
+
+
+def test_the_tie_rule_is_one_function_of_label_weights() -> None:
+    scores = np.array([[0.5, 0.0, 0.5], [0.2, 0.4, 0.4], [0.6, 0.3, 0.1], [0.5, 0.5, 0.0]])
+    assert highest_score_label(scores, np.arange(3)).tolist() == [2, 2, 0, 1]
+    assert highest_score_label(scores[:, :2], np.array([0, 2])).tolist() == [0, 2, 0, 2]
 
 
 def test_predict_broadcasts_unique_rows_back() -> None:
     rng = np.random.default_rng(7)
     model = NSEClassifier().fit(*_sample(rng, 200, noise=0.2))
     X_query = GRID[rng.integers(len(GRID), size=500)]
-    np.testing.assert_array_equal(model.predict(X_query), model.estimator_.predict(X_query))
+    np.testing.assert_array_equal(model.predict(X_query), _sklearn_predict(model.estimator_,
+                                                                           X_query))
     assert model.predict(np.empty((0, 4), dtype=int)).shape == (0,)
 
 
@@ -290,8 +322,8 @@ def test_forests_on_weighted_rows_equal_forests_on_the_examples() -> None:
         for columns in ([0, 1, 2], [0, 1, 2, 3]):
             X, y = _sample(rng, int(rng.integers(8, 120)), noise=0.4)
             rows, labels, counts = weighted_training_set(X[:, columns], y)
-            expected = RandomForestClassifier(**params, random_state=3).fit(
-                np.repeat(rows, counts, axis=0), np.repeat(labels, counts)).predict(
+            expected = _sklearn_predict(RandomForestClassifier(**params, random_state=3).fit(
+                np.repeat(rows, counts, axis=0), np.repeat(labels, counts)),
                 GRID[:, columns])  # GRID holds rows the forest has not seen, too
             recipe = forest_recipe(params)
             assert recipe is not None
@@ -332,7 +364,8 @@ def test_predictions_come_from_the_same_forest_as_estimator() -> None:
     rng = np.random.default_rng(14)
     for n in (40, 120, 300):
         model = NSEClassifier().fit(*_sample(rng, n, noise=0.3))
-        np.testing.assert_array_equal(model.predict(GRID), model.estimator_.predict(GRID))
+        np.testing.assert_array_equal(model.predict(GRID), _sklearn_predict(model.estimator_,
+                                                                            GRID))
 
 
 @pytest.mark.parametrize("domain", DOMAIN_NAMES)
