@@ -290,7 +290,8 @@ def _recipe_traits(recipe: ForestRecipe, n_features: int) -> tuple[bool, bool, b
     if key not in _TRAITS:
         p = recipe.tree_params
         fast = _fast_params(p)
-        grows = fast and weights_are_exact(recipe) and not p.get("min_impurity_decrease")
+        grows = (fast and weights_are_exact(recipe) and not p.get("min_impurity_decrease")
+                 and not p.get("min_weight_fraction_leaf"))
         _TRAITS[key] = (fast, grows,
                         _max_features(p.get("max_features"), n_features) >= n_features)
     return _TRAITS[key]
@@ -332,7 +333,7 @@ def _fast_params(tree_params: Mapping[str, Any]) -> bool:
     """Whether ``_build_tree`` covers these parameters (no pruning, leaf limit or constraints)."""
     p = tree_params
     return (p.get("max_leaf_nodes") is None and not p.get("ccp_alpha")
-            and p.get("monotonic_cst") is None and not p.get("min_weight_fraction_leaf")
+            and p.get("monotonic_cst") is None
             and p.get("criterion") in ("gini", "entropy", "log_loss")
             and isinstance(p.get("min_samples_leaf", 1), numbers.Integral)
             and isinstance(p.get("min_samples_split", 2), numbers.Integral)
@@ -354,9 +355,13 @@ def _build_tree(tree_params: Mapping[str, Any], random_state: np.random.RandomSt
     max_depth = tree_params.get("max_depth")
     classes = np.array([n_classes], dtype=np.intp)
     criterion = CRITERIA_CLF[tree_params.get("criterion", "gini")](1, classes)
-    splitter = DENSE_SPLITTERS["best"](criterion, max_features, leaf, 0.0, random_state, None)
+    # DecisionTreeClassifier._fit: the leaf's weight bound is a fraction of the total weight.
+    total = float(len(X32)) if weights is None else float(np.sum(weights))
+    min_weight_leaf = float(tree_params.get("min_weight_fraction_leaf", 0.0)) * total
+    splitter = DENSE_SPLITTERS["best"](criterion, max_features, leaf, min_weight_leaf,
+                                       random_state, None)
     tree = Tree(n_features, classes, 1)
-    DepthFirstTreeBuilder(splitter, split, leaf, 0.0,
+    DepthFirstTreeBuilder(splitter, split, leaf, min_weight_leaf,
                           _INT32_MAX if max_depth is None else max_depth,
                           float(tree_params.get("min_impurity_decrease", 0.0))).build(
         tree, X32, y_col, weights, None)
@@ -371,9 +376,10 @@ def fast_trees_available() -> bool:
     y_col = rng.integers(0, 3, size=(40, 1)).astype(np.float64)
     weights = np.bincount(rng.integers(0, 40, 40), minlength=40).astype(np.float64)
     grid = [{"criterion": c, "max_features": f, "max_depth": d, "min_samples_leaf": leaf,
-             "min_samples_split": 2, "min_impurity_decrease": 0.0}
+             "min_samples_split": 2, "min_impurity_decrease": 0.0,
+             "min_weight_fraction_leaf": frac}
             for c in ("gini", "entropy") for f in ("sqrt", None) for d in (None, 2)
-            for leaf in (1, 2)]
+            for leaf in (1, 2) for frac in (0.0, 0.1)]
     try:
         return all(np.array_equal(
             _build_tree(p, np.random.RandomState(seed), X32, y_col, w, 3).predict(X32)[:, :3],

@@ -10,19 +10,21 @@ mean-squared error is selected" (Sec. "Formalizing NSE Model Learning").
   forest (``app.afs.forest``) and for the search (``app.afs.model_search``, folds over the
   examples). A row labelled severe 64 times and safe 7 times weighs 64 : 7, so a model that
   fits its data predicts severe there.
-* **Search space** (:data:`DEFAULT_PARAM_DISTRIBUTIONS`): what makes a forest random,
-  ``bootstrap`` and ``max_features``, and the split ``criterion``; 8 settings in all, every one
-  of which is tried (``n_iter = 8``: a randomized search over lists samples without
-  replacement, so it covers the space, in the order of the lists; with 4 draws of 48, as
-  before, any one setting was drawn in 8% of the fits). Trees grow until their leaves are pure
-  (``max_depth=None``, ``min_samples_leaf=1``): on a few binary features a depth or leaf-size
-  limit either never binds (a tree on F binary features is at most F deep) or merges rows that
-  the labels tell apart, the smoothing that made the previous model mispredict its own rows;
-  settings therefore compete on where they put rows a fold has not seen (or, with bootstrap,
-  a tree left out). Of settings with equal CV error the search keeps the first, so the lists
-  start with the plainest model, trees on every feature without bootstrap.
-  ``n_estimators = 10`` (on a few dozen weighted rows more trees only average the bootstrap's
-  noise further).
+* **Search space** (:data:`DEFAULT_PARAM_DISTRIBUTIONS`): candidates that differ where these
+  data make a difference. On a few binary features fully grown trees all reproduce the
+  training rows' majority labels, so a space of only such trees (the previous one,
+  :data:`PURE_TREES_SPACE`) always tied and its first candidate always won. The space now
+  varies how far a tree may follow a row's labels (``max_depth`` None or 1; a leaf's least share
+  of the examples, ``min_weight_fraction_leaf`` 0 or 0.05, the leaf size on weighted rows),
+  the randomness (``bootstrap``, ``max_features`` all or sqrt) and the averaging
+  (``n_estimators`` 10 or 30): 32 settings, of which ``DEFAULT_N_ITER = 12`` are sampled per
+  fit (a ``ParameterSampler`` over lists draws without replacement). The lowest mean CV MSE
+  wins, the first sampled of equal scores, as ``RandomizedSearchCV`` ranks;
+  ``benchmarks/model_search.py`` prints how often each value wins and the training fit against
+  the previous space. Class weights are not searched: scikit-learn 1.9 draws a class-weighted
+  forest's bootstrap samples with class-weighted odds, and without bootstrap its per-example
+  weight sums round differently from weighted rows, so the exact shortcut of
+  ``app.afs.forest`` would no longer be scikit-learn's forest.
 * **Exact memoisation.** Search and forest are a deterministic function of (weighted training
   set, parameters, integer random_state), kept in an LRU ``ModelCache`` keyed on exactly that;
   a hit returns what a fresh fit would. Predictions are memoised the same way.
@@ -49,14 +51,23 @@ from app.afs.model_search import randomized_search, space_key
 #: Search space (see the module docstring for the choice); every setting is a candidate.
 DEFAULT_PARAM_DISTRIBUTIONS: dict[str, list[Any]] = {
     "bootstrap": [False, True],
+    "max_features": [None, "sqrt"],
+    "max_depth": [None, 1],
+    "min_weight_fraction_leaf": [0.0, 0.05],
+    "n_estimators": [10, 30],
+}
+#: Candidates per search, sampled from the 32 settings of the default space.
+DEFAULT_N_ITER = 12
+#: The previous space, fully grown trees only (every candidate tied on these data); kept to
+#: measure the search against it (``benchmarks/model_search.py``).
+PURE_TREES_SPACE: dict[str, list[Any]] = {
+    "bootstrap": [False, True],
     "criterion": ["gini", "entropy"],
     "max_depth": [None],
     "max_features": [None, "sqrt"],
     "min_samples_leaf": [1],
     "n_estimators": [10],
 }
-#: Candidates per search: the size of the default space.
-DEFAULT_N_ITER = 8
 
 #: Used when the search cannot run (fewer examples than folds): fully grown trees on all
 #: features without bootstrap, which reproduce the majority label of every training row.
