@@ -15,9 +15,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from app.afs.formats import FORMAT_NAMES
+from app.afs.streams import stream
 
 
 @dataclass(frozen=True)
@@ -105,3 +107,34 @@ KINOVA_PREFERENCES = PreferenceModel(
     psi={"correction": 0.6, "approval": 0.6, "dam": 0.4, "ranking": 0.4},
     cost={"correction": 4, "approval": 2, "dam": 3, "ranking": 2},
 )
+
+
+#: The distribution of a simulated participant's own D (``draw_preferences``): for each format
+#: independently, psi(f) ~ Uniform(PSI_RANGE) and C(f) ~ Uniform(COST_RANGE), rounded to
+#: 0.05 and 0.5. So some participants rarely answer corrections (psi near 0.2) and for some
+#: ranking is costly (C near 10), while others find the same formats easy.
+PSI_RANGE = (0.2, 0.95)
+COST_RANGE = (1.0, 10.0)
+
+
+def draw_preferences(seed: int, formats: tuple[str, ...]) -> PreferenceModel:
+    """A simulated participant's preference model D, drawn from the stated distribution.
+
+    Parameters
+    ----------
+    seed : int
+        The participant's (or trial's) seed; D comes from its ``"preferences"`` stream, so the
+        same seed gives the same participant and no other component shares the draws.
+    formats : tuple of str
+        The formats offered.
+
+    Returns
+    -------
+    PreferenceModel
+        psi(f) ~ U(0.2, 0.95) rounded to 0.05 and C(f) ~ U(1, 10) rounded to 0.5, per format.
+    """
+    rng = stream(seed, "preferences")
+    psi = np.round(rng.uniform(*PSI_RANGE, size=len(formats)) * 20) / 20
+    cost = np.round(rng.uniform(*COST_RANGE, size=len(formats)) * 2) / 2
+    return PreferenceModel(tuple(formats), dict(zip(formats, psi.tolist(), strict=True)),
+                           dict(zip(formats, cost.tolist(), strict=True)))

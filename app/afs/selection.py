@@ -361,3 +361,15 @@ class MostProbableFormatSelector(_StatelessFormatSelector):
         prefs = ctx.preferences
         utilities = {f: prefs.psi[f] - 1e-6 * prefs.cost[f] for f in prefs.formats}
         return _argmax_format(utilities, ctx.rng), utilities
+
+
+class RandomFormatSelector(_StatelessFormatSelector):
+    """Random-format baseline: each round's format uniformly at random among the offered ones
+    (no information gain, no preferences), from the learner's stream."""
+
+    kind: ClassVar[str] = "random_format"
+
+    def select(self, ctx: FormatContext) -> tuple[str, dict[str, float]]:
+        formats = ctx.preferences.formats
+        chosen = formats[int(ctx.rng.integers(len(formats)))]
+        return chosen, {f: 1.0 / len(formats) for f in formats}

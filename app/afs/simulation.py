@@ -67,6 +67,9 @@ class TrialResult:
     evaluations: dict[str, PolicyEvaluation] = field(default_factory=dict)
     budget: float | None = None
     stop_reason: str | None = None
+    #: The participant's effort: C(f) summed over the rounds they answered (Alg. 2's budget
+    #: also counts the rounds nobody answered).
+    effort: float = 0.0
     #: Share of the NSE model's distinct training rows it gives their majority label (NaN
     #: without a trained model: reference agents, RI, no feedback yet).
     model_fit: float = float("nan")
@@ -227,6 +230,7 @@ def run_budgets(method: str, mdp: TabularMDP, preferences: PreferenceModel,
         options = _ri_options(mdp, human, preferences, config, options, seed, human_spec)
     learner = make_learner(method, mdp, preferences, config, options, model_cache)
     remaining = list(budgets)  # what a learner with each budget would have left (Alg. 2 l.13)
+    effort = 0.0
     results: list[TrialResult | None] = [None] * len(budgets)
     while True:
         for i, b in enumerate(budgets):
@@ -239,13 +243,15 @@ def run_budgets(method: str, mdp: TabularMDP, preferences: PreferenceModel,
                     queries_per_format=_queries_per_format(learner.history,
                                                            preferences.formats),
                     iterations=len(learner.history), budget_used=b - remaining[i],
-                    wall_time=time.perf_counter() - start, model_fit=model_fit(learner))
+                    effort=effort, wall_time=time.perf_counter() - start,
+                    model_fit=model_fit(learner))
         if learner.done:
             return [r for r in results if r is not None]
         batch = learner.propose()
-        learner.observe(human.respond(batch.queries))
+        record = learner.observe(human.respond(batch.queries))
         cost = float(preferences.cost[batch.format])
         remaining = [r - cost for r in remaining]
+        effort += cost if record["n_answered"] else 0.0
 
 
 class _Evaluator:

@@ -8,6 +8,8 @@ afs_random_states   uniformly at random         feedback utility (Eq. 4)
 afs_fixed_dam       clusters + IG (Alg. 1)      always one format (DAM by default)
 cost_sensitive      clusters + IG (Alg. 1)      cheapest format
 most_probable       clusters + IG (Alg. 1)      highest psi
+correction_only     clusters + IG (Alg. 1)      always Correction
+random_format       clusters + IG (Alg. 1)      a format uniformly at random each round
 ri                  uniformly at random         max expected information gain, beta-model
 ==================  ==========================  =======================================
 
@@ -37,20 +39,21 @@ from app.afs.selection import (
     FixedFormatSelector,
     FormatSelector,
     MostProbableFormatSelector,
+    RandomFormatSelector,
     RandomStateSelector,
     StateSelector,
 )
 from app.afs.streams import derived_seed
 
 STRATEGY_NAMES = ("afs", "afs_random_states", "afs_fixed_dam", "cost_sensitive", "most_probable",
-                  "ri")
+                  "ri", "correction_only", "random_format")
 REFERENCE_AGENTS = ("naive", "oracle")
 
 _STATE_SELECTORS: dict[str, type] = {c.kind: c for c in (ClusterStateSelector,
                                                         RandomStateSelector)}
 _FORMAT_SELECTORS: dict[str, type] = {c.kind: c for c in (
     AFSFormatSelector, FixedFormatSelector, CheapestFormatSelector, MostProbableFormatSelector,
-    RIFormatSelector)}
+    RIFormatSelector, RandomFormatSelector)}
 
 
 @dataclass(frozen=True)
@@ -109,6 +112,8 @@ def make_selectors(name: str, options: StrategyOptions = StrategyOptions(),
         "cost_sensitive": (clusters, CheapestFormatSelector()),
         "most_probable": (clusters, MostProbableFormatSelector()),
         "ri": (RandomStateSelector(), ri),
+        "correction_only": (clusters, FixedFormatSelector("correction")),
+        "random_format": (clusters, RandomFormatSelector()),
     }[name]
 
 

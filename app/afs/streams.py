@@ -10,6 +10,8 @@ the others never move, so their streams stay the same.
 
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 
 #: The spawn key of each component. Never renumber: a key defines its component's stream.
@@ -23,6 +25,7 @@ STREAM_KEYS: dict[str, int] = {
     "human": 6,  # the simulated human
     "calibration": 7,  # the simulated training phase from which RI fits beta
     "evaluation": 8,  # rollouts of the learned policy
+    "preferences": 9,  # a simulated participant's own psi and C (``draw_preferences``)
 }
 
 _SEED_BOUND = 2**31 - 1
@@ -61,3 +64,14 @@ def derived_seed(seed: int, name: str) -> int:
     It is the first draw of the component's stream, so it differs between components and runs.
     """
     return int(stream(seed, name).integers(_SEED_BOUND))
+
+
+def series_seed(seed: int, series: str, index: int) -> int:
+    """The seed of run ``index`` of a named series (a domain's trials, a protocol's simulated
+    participants) under the base ``seed``.
+
+    A function of (seed, series name, index) only, so a subset of a series' runs reproduces the
+    same runs (common random numbers across the methods that share a trial).
+    """
+    words = [int(seed), zlib.crc32(series.encode()), int(index)]
+    return int(np.random.SeedSequence(words).generate_state(1)[0])

@@ -80,9 +80,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "state where every action has an NSE (default safe)")
     parser.add_argument("--variant-methods", nargs="+", metavar="NAME",
                         help="methods that also run the variants (default afs)")
-    parser.add_argument("--preferences", metavar="FILE",
+    parser.add_argument("--preferences", metavar="FILE|varied",
                         help="YAML/JSON with psi and cost per format, used for every domain "
-                             "(default: the maps README values; delivery: the robot-arm study)")
+                             "(default: the maps README values; delivery: the robot-arm "
+                             "study), or 'varied': each trial's participant draws their own "
+                             "psi ~ U(0.2, 0.95) and C ~ U(1, 10) per format")
     parser.add_argument("--seed", metavar="S", help=f"base seed (default {d['seed']})")
     parser.add_argument("--jobs", metavar="J",
                         help="parallel processes, -1 = all cores (default 1)")

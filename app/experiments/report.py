@@ -23,7 +23,7 @@ SETTING_COLUMNS = [f.name for f in fields(Setting)]
 GROUP_KEYS = ["domain", "method", "variant", *SETTING_COLUMNS, "delta", "budget"]
 SUMMARY_METRICS = ["penalty", "mild", "severe", "cost", "goal_rate", "train_penalty",
                    "train_cost", "queries_total", *(f"queries_{f}" for f in FORMAT_NAMES),
-                   "budget_used", "iterations", "model_fit", "wall_time"]
+                   "budget_used", "effort", "iterations", "model_fit", "wall_time"]
 _DPI = 90
 _METHOD_STYLE = {"naive": {"linestyle": "--", "color": "0.4"},
                  "oracle": {"linestyle": ":", "color": "0.1"}}
@@ -54,7 +54,11 @@ def summary_markdown(summary: pd.DataFrame, spec: ExperimentSpec) -> str:
     lines = [f"# Simulated experiments: {spec.trials} trials, seed {spec.seed}", "",
              "Mean ± standard error over trials. Penalty and cost are measured on the test "
              "maps (test1-3, averaged) where a domain has them, else on the train map; "
-             "`train penalty` is on the train map the robot learned on.", ""]
+             "`train penalty` is on the train map the robot learned on; `effort` is the "
+             "participant's C(f) summed over the rounds they answered."
+             + (" Preferences varied: each trial's participant has their own psi and C "
+                "(psi ~ U(0.2, 0.95), C ~ U(1, 10) per format)." if spec.varied_preferences
+                else ""), ""]
     lines += ["## Average NSE penalty per budget", ""]
     lines += _table(["domain", "method", *[f"B={b:g}" for b in budgets]],
                     [[d, m, *[_cell(g[g["budget"] == b], "penalty") for b in budgets]]
@@ -63,9 +67,10 @@ def summary_markdown(summary: pd.DataFrame, spec: ExperimentSpec) -> str:
     at_top = summary[summary["budget"] == top]
     rows = [[r["domain"], r["method"], r["variant"], _pm(r, "penalty"), _pm(r, "cost"),
              _pm(r, "mild"), _pm(r, "severe"), _pm(r, "train_penalty"),
-             _pm(r, "budget_used", 0), _pm(r, "queries_total", 0)] for _, r in at_top.iterrows()]
+             _pm(r, "budget_used", 0), _pm(r, "effort", 0), _pm(r, "queries_total", 0)]
+            for _, r in at_top.iterrows()]
     lines += _table(["domain", "method", "variant", "penalty", "task cost", "mild NSEs",
-                     "severe NSEs", "train penalty", "budget used", "queries"], rows)
+                     "severe NSEs", "train penalty", "budget used", "effort", "queries"], rows)
     lines += ["", f"## Share of queries per format (B={top:g}, main setting)", "",
               "Queries asked in each format as a share of all queries, pooled over trials "
               "(answered or not); `-`: a format the domain's preference model does not offer.",

@@ -134,13 +134,13 @@ def run_task(task: Task) -> TaskOutput:
     mdp = load_domain(domain)
     report_maps = spec.evaluation_maps(domain)
     maps = [load_domain(domain, i) for i in dict.fromkeys((*report_maps, "train"))]
-    preferences = spec.preferences[domain]
     cache = ModelCache(maxsize=4096)
     plans: dict = {}  # policies planned for evaluation, shared by the task's trials
     main = spec.main
     rows, traces = [], []
     for trial in task.trials:
         seed = spec.trial_seed(domain, trial)
+        preferences = spec.preferences_for(domain, seed)
         for method, setting in spec.runs():
             config = setting.learner_config(max(spec.budgets), spec.delta, seed)
             results = run_budgets(method, mdp, preferences, spec.budgets, config,
@@ -166,7 +166,8 @@ def _row(base: dict[str, Any], result: TrialResult, report_maps: tuple[str, ...]
     return {**base, "budget": result.budget, "eval_maps": "+".join(report_maps),
             **reported, **{f"train_{k}": _metric(train, k) for k in _METRICS},
             "queries_total": sum(queries.values()), **queries,
-            "budget_used": result.budget_used, "iterations": result.iterations,
+            "budget_used": result.budget_used, "effort": result.effort,
+            "iterations": result.iterations,
             "model_fit": result.model_fit,
             "stop_reason": result.stop_reason or "", "wall_time": round(result.wall_time, 4)}
 

@@ -20,13 +20,10 @@ correction in an all-NSE state is labelled acceptable.
 from __future__ import annotations
 
 import math
-import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from app.afs.config import PHAT_SOURCES, QUERY_POLICIES, LearnerConfig
 from app.afs.domains import DOMAIN_NAMES, domain_instances
@@ -36,12 +33,20 @@ from app.afs.preferences import (
     KINOVA_PREFERENCES,
     SIMULATION_PREFERENCES,
     PreferenceModel,
+    draw_preferences,
 )
 from app.afs.selection import UTILITY_VARIANTS
 from app.afs.simulation import HumanSpec
 from app.afs.strategies import REFERENCE_AGENTS, STRATEGY_NAMES, StrategyOptions
+from app.afs.streams import series_seed
 
 METHOD_NAMES = (*STRATEGY_NAMES, *REFERENCE_AGENTS)
+#: The paper's methods (the default): the baselines added since run on request.
+PAPER_METHODS = ("afs", "afs_random_states", "afs_fixed_dam", "cost_sensitive", "most_probable",
+                 "ri", *REFERENCE_AGENTS)
+#: ``--preferences varied``: each trial's simulated participant has their own psi and C,
+#: drawn by ``app.afs.preferences.draw_preferences`` from the trial's seed.
+VARIED = "varied"
 STOPPING_RULES = ("budget", "kld")
 CLUSTERINGS = ("kmeans", "kcenters")
 UTILITIES = UTILITY_VARIANTS
@@ -66,7 +71,7 @@ AXES: dict[str, tuple[str, tuple[str, ...] | None]] = {
 QUICK: dict[str, Any] = {"trials": 3, "stopping": ("budget", "kld"),
                          "clustering": ("kmeans", "kcenters"), "clusters": (3, 2),
                          "utility": ("paper", "numerator")}
-DEFAULTS: dict[str, Any] = {"domains": DOMAIN_NAMES, "methods": METHOD_NAMES,
+DEFAULTS: dict[str, Any] = {"domains": DOMAIN_NAMES, "methods": PAPER_METHODS,
                             "budgets": (100.0, 200.0, 300.0, 400.0), "trials": 100,
                             "stopping": ("budget",), "delta": 0.1, "clustering": ("kmeans",),
                             "clusters": (3,), "utility": ("paper",), "features": ("paper",),
@@ -150,6 +155,13 @@ class ExperimentSpec:
     phat: tuple[str, ...] = ("prior",)
     temperature: tuple[float, ...] = (1.0,)
     all_nse_label: tuple[str, ...] = ("safe",)
+    varied_preferences: bool = False
+
+    def preferences_for(self, domain: str, seed: int) -> PreferenceModel:
+        """D of the trial with ``seed`` on ``domain``: the domain's model, or with varied
+        preferences the trial's own participant, drawn over the same formats."""
+        model = self.preferences[domain]
+        return draw_preferences(seed, model.formats) if self.varied_preferences else model
 
     @property
     def main(self) -> Setting:
@@ -180,8 +192,7 @@ class ExperimentSpec:
         Derived from (seed, domain name, trial) only, so a run of a subset of the domains,
         methods or trials reproduces the same trials (common random numbers across methods).
         """
-        words = [self.seed, zlib.crc32(domain.encode()), trial]
-        return int(np.random.SeedSequence(words).generate_state(1)[0])
+        return series_seed(self.seed, domain, trial)
 
     def evaluation_maps(self, domain: str) -> tuple[str, ...]:
         """Where penalties are reported: the test maps when the domain has them, else train."""
@@ -239,13 +250,15 @@ def spec_from_options(options: Mapping[str, Any]) -> ExperimentSpec:
     per_task = options.get("trials_per_task")
     per_task = None if per_task is None else _integer("--trials-per-task", per_task, minimum=1)
     preferences_file = options.get("preferences")
-    preferences = _preferences(preferences_file, domains, methods)
+    varied = preferences_file == VARIED
+    preferences = _preferences(None if varied else preferences_file, domains, methods)
     spec = ExperimentSpec(
         domains=domains, methods=methods, budgets=budgets, trials=trials,
         delta=delta, clustering=clustering, clusters=clusters,
         variant_methods=variant_methods, seed=seed, jobs=jobs, episodes=episodes,
         preferences=preferences, preferences_file=None if preferences_file is None
-        else str(preferences_file), quick=quick, trials_per_task=per_task, **axes)
+        else str(preferences_file), quick=quick, trials_per_task=per_task,
+        varied_preferences=varied, **axes)
     if len(spec.settings) > 1 and not set(methods) & set(variant_methods):
         raise ValueError(f"--variant-methods: variants of the main setting run only for "
                          f"{list(variant_methods)}, none of which is in --methods")
@@ -331,10 +344,10 @@ def _preferences(path: str | Path | None, domains: Sequence[str],
         except ValueError as exc:  # one line, also for a YAML parser's multi-line message
             raise ValueError(f"--preferences: {' '.join(str(exc).split())}") from None
         chosen = {d: model for d in domains}
-    fixed = StrategyOptions().fixed_format
-    if "afs_fixed_dam" in methods:
+    fixed = {"afs_fixed_dam": StrategyOptions().fixed_format, "correction_only": "correction"}
+    for method, fmt in fixed.items():
         for domain, model in chosen.items():
-            if fixed not in model.formats:
-                raise ValueError(f"--preferences: afs_fixed_dam always asks in {fixed!r}, "
+            if method in methods and fmt not in model.formats:
+                raise ValueError(f"--preferences: {method} always asks in {fmt!r}, "
                                  f"which the preference model for {domain} does not offer")
     return chosen

@@ -10,7 +10,7 @@ import pytest
 
 from app.cli import main
 from app.experiments.runner import TIME_COLUMNS
-from app.experiments.spec import DEFAULTS, METHOD_NAMES
+from app.experiments.spec import DEFAULTS, PAPER_METHODS
 
 REQUIRED_COLUMNS = ["domain", "method", "variant", "budget", "trial", "penalty", "mild",
                     "severe", "cost", "train_penalty", "queries_total", "budget_used",
@@ -41,10 +41,10 @@ def test_quick_run_writes_every_table_plot_and_the_config(quick):
     assert set(REQUIRED_COLUMNS) <= set(results.columns)
     config = json.loads((quick / "config.json").read_text())
     spec = config["parameters"]
-    runs = len(METHOD_NAMES) + len(spec["settings"]) - 1  # variants run for AFS only
+    runs = len(PAPER_METHODS) + len(spec["settings"]) - 1  # variants run for AFS only
     assert len(results) == len(spec["domains"]) * runs * len(spec["budgets"]) * spec["trials"]
     assert set(results["domain"]) == set(DEFAULTS["domains"])
-    assert set(results["method"]) == set(METHOD_NAMES)
+    assert set(results["method"]) == set(PAPER_METHODS)
     assert {"main", "stopping=kld", "kcenters K=2", "utility=numerator"} <= set(
         results["variant"])
     summary = pd.read_csv(quick / "summary.csv")
@@ -197,3 +197,22 @@ def test_setting_options_run_as_variants_of_afs(tmp_path):
     assert "## Share of queries per format" in summary
     config = json.loads((out / "config.json").read_text())
     assert "--all-nse-label safe none" in config["command"]
+
+
+def test_varied_preferences_give_each_trial_its_own_participant_and_report_effort(tmp_path):
+    out = tmp_path / "varied"
+    methods = ["afs", "random_format", "correction_only"]
+    assert _simulate(out, "--domains", "vase", "--methods", *methods, "--trials", "2",
+                     "--budgets", "60", "--episodes", "5", "--preferences", "varied") == 0
+    results = pd.read_csv(out / "results.csv")
+    assert set(results["method"]) == set(methods)
+    assert ((results["effort"] >= 0) & (results["effort"] <= results["budget_used"])).all()
+    # correction_only asks in one format; the two trials' participants differ in its cost,
+    # so their numbers of rounds differ although the budget is the same
+    corr = results[results["method"] == "correction_only"]
+    assert (corr["queries_total"] == corr["queries_correction"]).all()
+    assert corr["iterations"].nunique() == 2
+    assert "Preferences varied" in (out / "summary.md").read_text()
+    config = json.loads((out / "config.json").read_text())
+    assert "--preferences varied" in config["command"]
+    assert config["parameters"]["varied_preferences"] is True
