@@ -10,6 +10,7 @@ from app.afs import demo
 from app.analysis import analyze_command, export_command
 from app.api import serve
 from app.experiments import command as simulate_command
+from app.experiments import dry_run_command
 from app.render import command as render_command
 
 
@@ -20,6 +21,8 @@ def build_parser() -> argparse.ArgumentParser:
         "demo", help="a quick simulated AFS run that prints what the robot learned"))
     simulate_command.add_arguments(commands.add_parser(
         "simulate", help="the paper's simulated experiments: results, summary tables, plots"))
+    dry_run_command.add_arguments(commands.add_parser(
+        "dry-run", help="walk simulated participants through a protocol: results and power"))
     render_command.add_arguments(commands.add_parser(
         "render", help="pre-render every robot clip a study of a domain can show"))
     serve.add_arguments(commands.add_parser(

@@ -26,6 +26,7 @@ STREAM_KEYS: dict[str, int] = {
     "calibration": 7,  # the simulated training phase from which RI fits beta
     "evaluation": 8,  # rollouts of the learned policy
     "preferences": 9,  # a simulated participant's own psi and C (``draw_preferences``)
+    "participant": 10,  # a simulated study participant's skips and questionnaire answers
 }
 
 _SEED_BOUND = 2**31 - 1
