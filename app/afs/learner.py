@@ -20,17 +20,17 @@ from typing import Any
 
 import numpy as np
 
-from app.afs.config import (
+from app.afs.divergence import kl_divergence, label_pmf
+from app.afs.domains.base import TabularMDP
+from app.afs.formats import Answer, AnswerError, RankingAnswer, get_format, resolve_tie
+from app.afs.labels import N_LABELS, PENALTY, Label
+from app.afs.learner_config import (
     LearnerConfig,
     QueryBatch,
     SavedLearner,
     decode_labels,
     encode_labels,
 )
-from app.afs.divergence import kl_divergence, label_pmf
-from app.afs.domains.base import TabularMDP
-from app.afs.formats import Answer, AnswerError, RankingAnswer, get_format, resolve_tie
-from app.afs.labels import N_LABELS, PENALTY, Label
 from app.afs.nse_model import ModelCache, NSEClassifier, predict_table
 from app.afs.planning import Plan, plan, primary_plan
 from app.afs.preferences import PreferenceModel

@@ -25,10 +25,16 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from app.afs.config import PHAT_SOURCES, QUERY_POLICIES, LearnerConfig
 from app.afs.domains import DOMAIN_NAMES, domain_instances
 from app.afs.domains.base import FEATURE_SETS
 from app.afs.formats import QUERY_ACTIONS
+from app.afs.learner_config import (
+    PHAT_SOURCES,
+    QUERY_POLICIES,
+    SETTING_FIELDS,
+    SIMULATION_CONFIG,
+    LearnerConfig,
+)
 from app.afs.preferences import (
     KINOVA_PREFERENCES,
     SIMULATION_PREFERENCES,
@@ -60,7 +66,7 @@ AXES: dict[str, tuple[str, tuple[str, ...] | None]] = {
     "stopping": ("stopping", STOPPING_RULES),
     "utility": ("utility", UTILITIES),
     "features": ("features", FEATURE_SETS),
-    "queries": ("queries", QUERY_POLICIES),
+    "queries": ("query_policy", QUERY_POLICIES),
     "query_actions": ("query_actions", QUERY_ACTIONS),
     "phat": ("phat", PHAT_SOURCES),
     "temperature": ("temperature", None),
@@ -73,10 +79,13 @@ QUICK: dict[str, Any] = {"trials": 3, "stopping": ("budget", "kld"),
                          "utility": ("paper", "numerator")}
 DEFAULTS: dict[str, Any] = {"domains": DOMAIN_NAMES, "methods": PAPER_METHODS,
                             "budgets": (100.0, 200.0, 300.0, 400.0), "trials": 100,
-                            "stopping": ("budget",), "delta": 0.1, "clustering": ("kmeans",),
-                            "clusters": (3,), "utility": ("paper",), "features": ("paper",),
-                            "queries": ("primary",), "query_actions": ("all",),
-                            "phat": ("prior",), "temperature": (1.0,),
+                            "stopping": (SIMULATION_CONFIG.stopping,),
+                            "delta": SIMULATION_CONFIG.delta, "clustering": ("kmeans",),
+                            "clusters": (3,), "utility": ("paper",),
+                            "features": (SIMULATION_CONFIG.features,),
+                            "queries": (SIMULATION_CONFIG.query_policy,),
+                            "query_actions": (SIMULATION_CONFIG.query_actions,),
+                            "phat": (SIMULATION_CONFIG.phat,), "temperature": (1.0,),
                             "all_nse_label": ("safe",), "variant_methods": ("afs",),
                             "seed": 0, "jobs": 1, "episodes": 100}
 
@@ -85,14 +94,14 @@ DEFAULTS: dict[str, Any] = {"domains": DOMAIN_NAMES, "methods": PAPER_METHODS,
 class Setting:
     """The parts of a run that the variants change."""
 
-    stopping: str = "budget"
+    stopping: str = SIMULATION_CONFIG.stopping
     clustering: str = "kmeans"
     n_clusters: int = 3
     utility: str = "paper"
-    features: str = "paper"
-    queries: str = "primary"
-    query_actions: str = "all"
-    phat: str = "prior"
+    features: str = SIMULATION_CONFIG.features
+    query_policy: str = SIMULATION_CONFIG.query_policy
+    query_actions: str = SIMULATION_CONFIG.query_actions
+    phat: str = SIMULATION_CONFIG.phat
     temperature: float = 1.0
     all_nse_label: str = "safe"
 
@@ -115,9 +124,8 @@ class Setting:
                                utility=self.utility)
 
     def learner_config(self, budget: float, delta: float, seed: int) -> LearnerConfig:
-        return LearnerConfig(budget=budget, stopping=self.stopping, delta=delta, seed=seed,
-                             features=self.features, query_policy=self.queries,
-                             query_actions=self.query_actions, phat=self.phat)
+        return replace(SIMULATION_CONFIG, budget=budget, delta=delta, seed=seed,
+                       **{f: getattr(self, f) for f in SETTING_FIELDS})
 
     def human(self) -> HumanSpec:
         return HumanSpec(temperature=self.temperature,

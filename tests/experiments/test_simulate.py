@@ -189,7 +189,7 @@ def test_setting_options_run_as_variants_of_afs(tmp_path):
                      "normalized") == 0
     results = pd.read_csv(out / "results.csv")
     assert set(results["variant"]) == {
-        "main", "features=action", "queries=learned", "phat=feedback", "temperature=0.1",
+        "main", "features=action", "query_policy=learned", "phat=feedback", "temperature=0.1",
         "all_nse_label=none", "query_actions=moving", "utility=normalized"}
     assert set(results[results["variant"] != "main"]["method"]) == {"afs"}
     assert (results.loc[results["variant"] == "temperature=0.1", "temperature"] == 0.1).all()

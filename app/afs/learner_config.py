@@ -1,6 +1,9 @@
-"""The parameters of one learning run, the batch of queries of one round, a saved round.
+"""The learner's settings (one place), the batch of queries of one round, a saved round.
 
 All are plain frozen data that serialise to JSON; ``app.afs.learner`` re-exports them.
+:class:`LearnerConfig` names every setting of a learning run with its default and allowed
+values; a study's condition and a simulated experiment's setting both build one (the latter
+from :data:`SIMULATION_CONFIG`, varying the :data:`SETTING_FIELDS`).
 """
 
 from __future__ import annotations
@@ -95,6 +98,13 @@ class LearnerConfig:
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got "
                                  f"{getattr(self, name)!r}")
+
+
+#: The paper's simulated experiments: the defaults, except that a query offers every valid
+#: action of the published MDP (a study offers only the moving ones).
+SIMULATION_CONFIG = LearnerConfig(query_actions="all")
+#: The LearnerConfig fields a simulated experiment varies as setting options.
+SETTING_FIELDS = ("stopping", "features", "query_policy", "query_actions", "phat")
 
 
 @dataclass(frozen=True)
