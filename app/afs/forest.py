@@ -17,7 +17,9 @@ and predicts as its ``predict`` does:
   sample is drawn over the expanded examples and summed per distinct row;
 * each tree built by scikit-learn's own Cython builder (criterion, best splitter, depth-first
   builder), with the parameter values ``DecisionTreeClassifier._fit`` derives;
-* the class of highest mean tree probability.
+* the class of highest mean tree probability, an exact tie going to the more severe label
+  (``app.afs.labels.highest_score_label``; scikit-learn's ``predict`` gives it to the first
+  class, so the reference is its ``predict_proba`` under that rule).
 
 **Trees that need not be built.** A tree that grows until its leaves are pure (with
 ``min_samples_leaf = 1``, no depth limit that can bind, and either every distinct training row
@@ -49,6 +51,7 @@ import sklearn
 from sklearn.ensemble import RandomForestClassifier
 from sklearn.tree import DecisionTreeClassifier
 
+from app.afs.labels import highest_score_label
 from app.afs.memo import memoised
 
 _INT32_MAX = np.iinfo(np.int32).max  # scikit-learn's bound for per-tree seeds and max_depth
@@ -196,7 +199,8 @@ class FittedForest:
         return proba
 
     def predict(self, X: np.ndarray) -> np.ndarray:
-        """The class of highest mean tree probability for each row of X."""
+        """The class of highest mean tree probability for each row of X (exact ties: the
+        more severe label)."""
         if len(self.classes_) == 1:  # every tree predicts the only class
             return np.full(len(X), self.classes_[0])
         known = np.array([self.data.row_index.get(tuple(r), -1) for r in np.asarray(X).tolist()],
@@ -208,7 +212,7 @@ class FittedForest:
             for t in range(self.recipe.n_estimators):
                 proba += self._tree_proba(t, X32, known)
         proba /= self.recipe.n_estimators
-        return self.classes_.take(np.argmax(proba, axis=1), axis=0)
+        return highest_score_label(proba, self.classes_)
 
     def _tree_is_pure(self, t: int) -> bool:
         if self._always_pure:
@@ -289,7 +293,8 @@ def _recipe_traits(recipe: ForestRecipe, n_features: int) -> tuple[bool, bool, b
     if key not in _TRAITS:
         p = recipe.tree_params
         fast = _fast_params(p)
-        grows = fast and weights_are_exact(recipe) and not p.get("min_impurity_decrease")
+        grows = (fast and weights_are_exact(recipe) and not p.get("min_impurity_decrease")
+                 and not p.get("min_weight_fraction_leaf"))
         _TRAITS[key] = (fast, grows,
                         _max_features(p.get("max_features"), n_features) >= n_features)
     return _TRAITS[key]
@@ -331,7 +336,7 @@ def _fast_params(tree_params: Mapping[str, Any]) -> bool:
     """Whether ``_build_tree`` covers these parameters (no pruning, leaf limit or constraints)."""
     p = tree_params
     return (p.get("max_leaf_nodes") is None and not p.get("ccp_alpha")
-            and p.get("monotonic_cst") is None and not p.get("min_weight_fraction_leaf")
+            and p.get("monotonic_cst") is None
             and p.get("criterion") in ("gini", "entropy", "log_loss")
             and isinstance(p.get("min_samples_leaf", 1), numbers.Integral)
             and isinstance(p.get("min_samples_split", 2), numbers.Integral)
@@ -353,9 +358,13 @@ def _build_tree(tree_params: Mapping[str, Any], random_state: np.random.RandomSt
     max_depth = tree_params.get("max_depth")
     classes = np.array([n_classes], dtype=np.intp)
     criterion = CRITERIA_CLF[tree_params.get("criterion", "gini")](1, classes)
-    splitter = DENSE_SPLITTERS["best"](criterion, max_features, leaf, 0.0, random_state, None)
+    # DecisionTreeClassifier._fit: the leaf's weight bound is a fraction of the total weight.
+    total = float(len(X32)) if weights is None else float(np.sum(weights))
+    min_weight_leaf = float(tree_params.get("min_weight_fraction_leaf", 0.0)) * total
+    splitter = DENSE_SPLITTERS["best"](criterion, max_features, leaf, min_weight_leaf,
+                                       random_state, None)
     tree = Tree(n_features, classes, 1, *_tree_categories(n_features))
-    DepthFirstTreeBuilder(splitter, split, leaf, 0.0,
+    DepthFirstTreeBuilder(splitter, split, leaf, min_weight_leaf,
                           _INT32_MAX if max_depth is None else max_depth,
                           float(tree_params.get("min_impurity_decrease", 0.0))).build(
         tree, X32, y_col, weights, None)
@@ -378,9 +387,10 @@ def fast_trees_available() -> bool:
     y_col = rng.integers(0, 3, size=(40, 1)).astype(np.float64)
     weights = np.bincount(rng.integers(0, 40, 40), minlength=40).astype(np.float64)
     grid = [{"criterion": c, "max_features": f, "max_depth": d, "min_samples_leaf": leaf,
-             "min_samples_split": 2, "min_impurity_decrease": 0.0}
+             "min_samples_split": 2, "min_impurity_decrease": 0.0,
+             "min_weight_fraction_leaf": frac}
             for c in ("gini", "entropy") for f in ("sqrt", None) for d in (None, 2)
-            for leaf in (1, 2)]
+            for leaf in (1, 2) for frac in (0.0, 0.1)]
     try:
         same = all(np.array_equal(
             _build_tree(p, np.random.RandomState(seed), X32, y_col, w, 3).predict(X32)[:, :3],
