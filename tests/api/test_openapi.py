@@ -1,7 +1,9 @@
 """The API's documented contract cannot drift: ``/openapi.json`` equals the committed snapshot.
 
 A deliberate change of the contract updates the snapshot:
-``AFS_UPDATE_OPENAPI=1 .venv/bin/pytest tests/api/test_openapi.py``, then review its diff.
+``AFS_UPDATE_OPENAPI=1 .venv/bin/pytest tests/api/test_openapi.py`` writes it and fails (so that
+a run with the variable set never passes by rewriting what it checks); review its diff, then run
+the test again without the variable.
 """
 
 from __future__ import annotations
@@ -9,6 +11,8 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+
+import pytest
 
 from app.study.steps import STEP_KINDS
 from tests.api.conftest import AUTH
@@ -19,7 +23,12 @@ SNAPSHOT = Path(__file__).with_name("openapi.json")
 def test_openapi_matches_the_committed_snapshot(client):
     schema = client.get("/openapi.json").json()
     if os.environ.get("AFS_UPDATE_OPENAPI"):
-        SNAPSHOT.write_text(json.dumps(schema, indent=1, sort_keys=True) + "\n")
+        old = SNAPSHOT.read_text() if SNAPSHOT.exists() else ""
+        new = json.dumps(schema, indent=1, sort_keys=True) + "\n"
+        SNAPSHOT.write_text(new)
+        pytest.fail(f"AFS_UPDATE_OPENAPI is set: {SNAPSHOT} was rewritten "
+                    f"({'changed' if new != old else 'unchanged'}); review its diff and run "
+                    "the test again without the variable", pytrace=False)
     assert schema == json.loads(SNAPSHOT.read_text()), (
         "the API's contract changed; if that is meant, update the snapshot (see this module)")
 
