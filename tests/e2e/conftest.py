@@ -25,10 +25,23 @@ CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networki
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts" / "e2e"
 ADMIN_TOKEN = "e2e-admin-token"
 
-playwright_api = pytest.importorskip("playwright.sync_api",
-                                     reason="Playwright is not installed (pip install playwright)")
+#: ``AFS_REQUIRE_BROWSER=1`` (CI sets it) makes a missing browser a failure instead of a skip.
+REQUIRE_BROWSER = os.environ.get("AFS_REQUIRE_BROWSER", "") not in ("", "0")
+
+
+def _missing(reason: str) -> None:
+    if REQUIRE_BROWSER:
+        pytest.fail(f"AFS_REQUIRE_BROWSER is set, but the browser tests cannot run: {reason}",
+                    pytrace=False)
+    pytest.skip(reason, allow_module_level=True)
+
+
+try:
+    import playwright.sync_api as playwright_api
+except ImportError:
+    _missing("Playwright is not installed (pip install playwright)")
 if not CHROMIUM.exists():
-    pytest.skip(f"no chromium at {CHROMIUM} (apt-get install chromium)", allow_module_level=True)
+    _missing(f"no chromium at {CHROMIUM} (apt-get install chromium)")
 
 
 class Server:
