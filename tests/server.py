@@ -1,9 +1,16 @@
 """``afs-study serve`` in a child process, for the tests that need a real server (a restart,
-the browser, the fuzzer): started on a free port, waited for, killed or stopped."""
+the browser, the fuzzer): started on a free port, waited for, killed or stopped.
+
+``start`` waits for the server to be ready, not for a time: until ``/healthz`` answers and, with
+several worker processes (PostgreSQL), until every worker has said in the log that its
+application started. Its time limit (600 s) only ends a server that will never come up; a busy
+machine just makes the wait longer.
+"""
 
 from __future__ import annotations
 
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -35,9 +42,10 @@ class ServerProcess:
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.data_dir = Path(data_dir)
+        # Unbuffered, so that the log says at once what the server printed (its process count).
         self.env = {**os.environ, "AFS_ADMIN_TOKEN": admin_token,
                     "AFS_DATA_DIR": str(self.data_dir), "AFS_BASE_URL": self.url,
-                    "NO_PROXY": "127.0.0.1,localhost", **(env or {})}
+                    "NO_PROXY": "127.0.0.1,localhost", "PYTHONUNBUFFERED": "1", **(env or {})}
         self.env.pop("AFS_DATABASE_URL", None)
         self.args = [sys.executable, "-m", "app.cli", "serve", "--port", str(self.port),
                      "--database-url", database_url, "--no-demo", *extra_args]
@@ -48,8 +56,9 @@ class ServerProcess:
     def log_path(self) -> Path:
         return self.data_dir / "server.log"
 
-    def start(self, timeout: float = 120) -> None:
+    def start(self, timeout: float = 600) -> None:
         self.data_dir.mkdir(parents=True, exist_ok=True)
+        self._log_start = self.log_path.stat().st_size if self.log_path.exists() else 0
         with self.log_path.open("a") as log:
             self.process = subprocess.Popen(self.args, cwd=self.cwd, env=self.env, stdout=log,
                                             stderr=subprocess.STDOUT)
@@ -57,15 +66,51 @@ class ServerProcess:
         while time.monotonic() < deadline:
             if self.process.poll() is not None:
                 raise RuntimeError(f"the server exited:\n{self.log_path.read_text()}")
-            try:
-                if httpx.get(f"{self.url}/healthz", timeout=1).status_code == 200:
-                    return
-            except httpx.TransportError:
-                pass
+            if self._ready():
+                return
             time.sleep(0.2)
         self.process.kill()
         raise RuntimeError(f"the server did not start within {timeout} s:\n"
                            f"{self.log_path.read_text()}")
+
+    def _log_since_start(self) -> str:
+        with self.log_path.open(errors="replace") as log:
+            log.seek(self._log_start)
+            return log.read()
+
+    def _ready(self) -> bool:
+        """``/healthz`` answers and every worker process has started its application."""
+        try:
+            if httpx.get(f"{self.url}/healthz", timeout=5).status_code != 200:
+                return False
+        except httpx.TransportError:
+            return False
+        log = self._log_since_start()
+        count = re.search(r"^Server processes:\s+(\d+)", log, re.MULTILINE)
+        if count is None:
+            return False
+        workers = int(count.group(1))
+        return workers == 1 or (log.count("Application startup complete.") >= workers
+                                and len(self.worker_pids()) == workers)
+
+    def worker_pids(self) -> list[int]:
+        """The processes that serve requests: uvicorn's workers (its children started by
+        multiprocessing's spawn) with several processes, else the server process itself."""
+        assert self.process is not None
+        parent = self.process.pid
+        workers = []
+        for entry in Path("/proc").iterdir():
+            if not entry.name.isdigit():
+                continue
+            try:
+                stat = (entry / "stat").read_text()
+                cmdline = (entry / "cmdline").read_bytes()
+            except OSError:  # ended meanwhile
+                continue
+            ppid = int(stat.rsplit(")", 1)[1].split()[1])
+            if ppid == parent and b"spawn_main" in cmdline:
+                workers.append(int(entry.name))
+        return sorted(workers) or [parent]
 
     def kill(self) -> None:
         """SIGKILL, as a crash would; its worker processes (PostgreSQL) must die with it."""

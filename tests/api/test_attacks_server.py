@@ -25,6 +25,12 @@ def _rss(pid: int) -> int:
     raise AssertionError("no VmRSS")
 
 
+def _serving_rss(server: ServerProcess) -> dict[int, int]:
+    """The resident memory of each process that serves requests (on PostgreSQL the workers,
+    not the supervisor, which serves none)."""
+    return {pid: _rss(pid) for pid in server.worker_pids()}
+
+
 def _answer(sock: socket.socket) -> bytes:
     """Everything the server sends until it closes the connection."""
     sock.settimeout(15)
@@ -72,7 +78,7 @@ def test_a_running_server_refuses_large_bodies_without_reading_them(database_url
             steps = api.get(f"/api/studies/{study['id']}/export/steps.csv").text
         path = f"/api/session/{token}/step/{step['step_id']}"
         data = sorted(p.name for p in server.data_dir.iterdir() if p.name != "server.log")
-        rss = _rss(server.process.pid)
+        rss = _serving_rss(server)
         for _ in range(20):
             answer, seconds = _declared(server, path, 50_000_000)
             assert answer.startswith(b"HTTP/1.1 413 "), answer[:200]
@@ -80,10 +86,13 @@ def test_a_running_server_refuses_large_bodies_without_reading_them(database_url
             assert seconds < 10  # answered at once, not after waiting for 50 MB
         answer, sent = _chunked(server, path, 10_000_000)
         assert answer.startswith(b"HTTP/1.1 413 "), answer[:200]
-        grown = _rss(server.process.pid) - rss
+        after = _serving_rss(server)
+        assert sorted(after) == sorted(rss)  # the same processes (none died and came back)
+        grown = {pid: after[pid] - rss[pid] for pid in rss}
         print(f"\n20 declared 50 MB bodies and a chunked one ({sent / 1e6:.2f} MB sent before "
-              f"the server closed): the server's RSS grew by {grown / 1e6:.2f} MB")
-        assert grown < 10_000_000
+              f"the server closed): the RSS of its {len(rss)} serving process(es) grew by "
+              + ", ".join(f"{g / 1e6:.2f}" for g in grown.values()) + " MB")
+        assert sum(grown.values()) < 10_000_000
         with httpx.Client(base_url=server.url, timeout=30,
                           headers={"Authorization": f"Bearer {ADMIN}"}) as api:
             assert api.get(f"/api/session/{token}/step").json() == step
