@@ -142,7 +142,7 @@ def _open_page(browser, width: int, height: int):
     context = browser.new_context(viewport={"width": width, "height": height},
                                   reduced_motion="no-preference")
     page = context.new_page()
-    page.set_default_timeout(15_000)
+    page.set_default_timeout(60_000)  # generous: a busy machine is slow, never wrong
     errors: list[str] = []
     page.on("pageerror", lambda error: errors.append(str(error)))
     page.js_errors = errors  # checked by the tests: a page must not throw

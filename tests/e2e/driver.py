@@ -7,7 +7,6 @@ what the database holds.
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Any
 
@@ -30,12 +29,11 @@ def make_bot(protocol_name: str, seed: int = 0, skip_rate: float = 0.0) -> Parti
                                        skip_rate=skip_rate)
 
 
-def finish_over_http(http: Any, token: str, bot: ParticipantBot, pause: float = 0.0) -> None:
+def finish_over_http(http: Any, token: str, bot: ParticipantBot) -> None:
     """A simulated participant answering every step over the HTTP API (``http``: an
     ``httpx.Client`` with the server's ``base_url``) until the done step."""
     step = http.get(f"/api/session/{token}/step").json()
     while step["kind"] != "done":
-        time.sleep(pause)
         response = http.post(f"/api/session/{token}/step/{step['step_id']}",
                              json=bot.answer(step))
         response.raise_for_status()

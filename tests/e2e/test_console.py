@@ -2,14 +2,16 @@
 simulated participant's progress appear while the page polls, download exports, open the
 participant's detail and the analysis report.
 
+The simulated participant is driven step by step from the test: at each new phase (training,
+each condition, closing) it waits until the page shows that step before it answers, so the page
+sees every phase however busy the machine is (it never has to catch a participant racing by).
+
 Uses the session's server and chromium (``tests/e2e/conftest.py``); screenshots go to
 ``tests/artifacts/console/``.
 """
 
 from __future__ import annotations
 
-import threading
-import time
 from pathlib import Path
 
 import httpx
@@ -18,7 +20,9 @@ import pytest
 
 from tests.api.conftest import make_bot
 from tests.e2e.conftest import ADMIN_TOKEN, fresh_folder
-from tests.e2e.driver import finish_over_http
+
+#: How long the page may take to show a step (it polls every 2 s; a busy machine is slow).
+SHOWN_MS = 60_000
 
 
 @pytest.fixture(scope="module")
@@ -26,18 +30,24 @@ def shots() -> Path:
     return fresh_folder("console")
 
 
-def _drive(base_url: str, token: str, errors: list, pause: float = 0.04) -> None:
-    """A simulated participant answering through the HTTP API, at a pace a page can follow."""
-    bot = make_bot("vase_pilot", seed=5)
-    try:
-        with httpx.Client(base_url=base_url, timeout=30) as http:
-            finish_over_http(http, token, bot, pause)
-    except Exception as exc:  # noqa: BLE001 - reported by the test
-        errors.append(exc)
-
-
 def _cell(page, participant_id: int, column: str) -> str:
     return page.inner_text(f'tr[data-participant="{participant_id}"] td[data-col="{column}"]')
+
+
+def _wait_until_shown(page, participant_id: int, step: dict) -> list[str]:
+    """Until the participants table shows ``step`` (its phase and its number) in the row of
+    ``participant_id``; returns the lines of its "now" cell."""
+    page.wait_for_function(
+        """([pid, phase, hint]) => {
+          const cell = document.querySelector(
+            `tr[data-participant="${pid}"] td[data-col="now"]`);
+          if (!cell) return false;
+          const lines = cell.innerText.split("\\n");
+          return lines[0].split(" · ")[0] === phase && lines[lines.length - 1] === hint;
+        }""",
+        arg=[participant_id, step["phase"], f"{step['kind']} · step {step['step_id']}"],
+        timeout=SHOWN_MS)
+    return _cell(page, participant_id, "now").splitlines()
 
 
 def test_console_end_to_end(server, page, shots):
@@ -83,28 +93,31 @@ def test_console_end_to_end(server, page, shots):
             .textContent === 'paused'""")
 
     # A simulated participant answers through the API; the page shows its progress as it goes.
+    # At each new phase or condition the participant waits until the page shows where it is.
     token = links[0].rsplit("/s/", 1)[1]
-    errors: list = []
-    bot = threading.Thread(target=_drive, args=(server.base_url, token, errors), daemon=True)
-    bot.start()
+    bot = make_bot("vase_pilot", seed=5)
     seen_steps, seen_phases = set(), set()
-    deadline = time.monotonic() + 180
-    middle_shot = False
-    while time.monotonic() < deadline:
-        now = _cell(page, ids[0], "now").splitlines()
-        seen_steps.add(now[-1])
-        seen_phases.add(now[0].split(" · ")[0])
-        if not middle_shot and "condition" in seen_phases:
-            page.screenshot(path=str(shots / "03-study-progress.png"), full_page=True)
-            middle_shot = True
-        if _cell(page, ids[0], "status") == "completed":
-            break
-        time.sleep(0.25)
-    bot.join(timeout=30)
-    assert not errors, errors
-    assert _cell(page, ids[0], "status") == "completed", "the page never showed the end"
+    shown_at = None
+    with httpx.Client(base_url=server.base_url, timeout=60) as http:
+        step = http.get(f"/api/session/{token}/step").json()
+        while step["kind"] != "done":
+            where = (step["phase"], step["condition"])
+            if where != shown_at:
+                now = _wait_until_shown(page, ids[0], step)
+                seen_steps.add(now[-1])
+                if step["phase"] == "condition" and "condition" not in seen_phases:
+                    page.screenshot(path=str(shots / "03-study-progress.png"), full_page=True)
+                seen_phases.add(now[0].split(" · ")[0])
+                shown_at = where
+            response = http.post(f"/api/session/{token}/step/{step['step_id']}",
+                                 json=bot.answer(step))
+            assert response.status_code == 200, response.text
+            step = response.json()
+    page.wait_for_function(
+        f"""document.querySelector('tr[data-participant="{ids[0]}"] td[data-col="status"]')
+            .textContent === 'completed'""", timeout=SHOWN_MS)
     assert len(seen_steps) >= 4, seen_steps  # progress appeared step by step, without a reload
-    assert {"training", "condition"} <= seen_phases, seen_phases
+    assert {"training", "condition", "closing"} <= seen_phases, seen_phases
     assert _cell(page, ids[0], "progress") == "done"
     # a participant who finished can still be withdrawn (consent withdrawn afterwards)
     assert page.query_selector(f'tr[data-participant="{ids[0]}"] button[data-action="withdraw"]')
