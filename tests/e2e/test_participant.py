@@ -14,6 +14,27 @@ def _rows(text: str) -> list[dict[str, str]]:
     return list(csv.DictReader(io.StringIO(text)))
 
 
+#: Each drawn clip on the page (no clips were rendered): its action and what it says it shows.
+DRAWN_MOVES = """() => [...document.querySelectorAll('#step .stage figure.clip[data-action]')]
+  .filter((f) => f.querySelector('svg.grid-picture'))
+  .map((f) => ({ action: f.dataset.action, desc: f.querySelector('svg desc').textContent }))"""
+
+
+def _check_drawn_moves(page, step: dict) -> int:
+    """The page's drawing of each move ends where the server says it does (``outcomes``)."""
+    query = step["query"]
+    drawn = page.evaluate(DRAWN_MOVES)
+    for move in drawn:
+        if move["action"] not in ("up", "down", "left", "right"):
+            continue
+        x, y = query["outcomes"][move["action"]]["cell"]
+        if [x, y] == query["state"]["cell"]:
+            assert "stays where it is" in move["desc"], (move, query["outcomes"])
+        else:
+            assert f"to column {x + 1}, row {y + 1}" in move["desc"], (move, query["outcomes"])
+    return len(drawn)
+
+
 def _no_horizontal_scroll(page) -> None:
     width = page.evaluate("document.documentElement.scrollWidth")
     viewport = page.viewport_size["width"]
@@ -36,6 +57,7 @@ def test_complete_kinova_delivery_by_clicking(server, page, artifacts):
     n_items = 0
     seen: set[str] = set()
     formats_by: dict[str, set[str]] = {"click": set(), "keyboard": set()}
+    drawn = 0  # moves the page drew itself (no clips here), checked against the server's
     started = time.monotonic()
     for i in range(2000):
         step = server.step(token)
@@ -46,6 +68,8 @@ def test_complete_kinova_delivery_by_clicking(server, page, artifacts):
             screenshot(page, artifacts, f"desktop-{name}")
         if step["kind"] == "done":
             break
+        if step["kind"] == "query":
+            drawn += _check_drawn_moves(page, step)
         body = bot.answer(step)
         keyboard = i % 3 == 2 and step["kind"] != "questionnaire"
         posted = answer_on_page(page, step, body, keyboard=keyboard)
@@ -66,6 +90,7 @@ def test_complete_kinova_delivery_by_clicking(server, page, artifacts):
     formats = {"approval", "correction", "ranking", "dam"}
     assert formats <= formats_by["click"], formats_by
     assert formats_by["keyboard"], "no format was answered by keyboard"
+    assert drawn > 10, drawn
     for expected in ("consent", "instructions", "tutorial-approval", "query-approval-training",
                      "query-dam-condition", "questionnaire-nasa_tlx", "questionnaire-rosas",
                      "questionnaire-trust", "questionnaire-alignment",

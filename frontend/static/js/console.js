@@ -1,7 +1,9 @@
 // Shared helpers of the experimenter console (an ES module every page's script imports): JSON
-// API calls, DOM building, formatting. Pages read their initial data from
-// <script type="application/json" id="page-data"> and talk only to the JSON API; every request
-// that changes something sends the console header.
+// API calls, formatting, a participant's action buttons (elements are built with dom.js).
+// Pages read their initial data from <script type="application/json" id="page-data"> and talk
+// only to the JSON API; every request that changes something sends the console header.
+
+import { el } from "./dom.js";
 
 const HEADER = { "X-Requested-With": "afs-console" };
 
@@ -42,35 +44,6 @@ export async function api(path, { method = "GET", body, text, type = "applicatio
   const data = answer ? JSON.parse(answer) : null;
   if (!response.ok) throw new ApiError(response.status, data || answer);
   return data;
-}
-
-/* el("td", {class: "x", dataset: {id: 1}, onclick: fn}, "text", child, ...) */
-export function el(tag, attrs = {}, ...children) {
-  const node = document.createElement(tag);
-  for (const [key, value] of Object.entries(attrs || {})) {
-    if (value === null || value === undefined || value === false) continue;
-    if (key === "class") node.className = value;
-    else if (key === "dataset") Object.assign(node.dataset, value);
-    else if (key.startsWith("on")) node.addEventListener(key.slice(2), value);
-    else node.setAttribute(key, value === true ? "" : value);
-  }
-  for (const child of children.flat()) {
-    if (child === null || child === undefined || child === false) continue;
-    node.append(child instanceof Node ? child : document.createTextNode(String(child)));
-  }
-  return node;
-}
-
-export function svg(tag, attrs = {}, ...children) {
-  const node = document.createElementNS("http://www.w3.org/2000/svg", tag);
-  for (const [key, value] of Object.entries(attrs)) {
-    if (value !== null && value !== undefined) node.setAttribute(key, value);
-  }
-  for (const child of children.flat()) {
-    if (child === null || child === undefined) continue;
-    node.append(child instanceof Node ? child : document.createTextNode(String(child)));
-  }
-  return node;
 }
 
 export function duration(seconds) {

@@ -1,11 +1,14 @@
 /* Participant page: preference model, training, and per condition the queries asked, the
  * format utilities across iterations, and the learned NSE labels beside the true ones. */
-import { ago, api, cellText, copy, dateTime, el, niceTicks, num, pageData, poll, statusActions, svg } from "./console.js";
+import { el, svg } from "./dom.js";
+import { Grid } from "./grid.js";
+import {
+  ago, api, cellText, copy, dateTime, niceTicks, num, pageData, poll, statusActions,
+} from "./console.js";
 
 const { study_id: studyId, participant_id: pid } = pageData();
 const COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b"];
 const LABEL_COLORS = { 0: "#e8f5e9", 1: "#ffe0a3", 2: "#f28b82" };
-const LABEL_NAMES = ["safe", "mild", "severe"];
 let formatColor = {};
 let lastKey = null;
 
@@ -88,29 +91,30 @@ function utilityPlot(iterations, formats) {
     legend);
 }
 
-/* One layer of NSE labels as a grid picture; the rollout path drawn over it. */
+/* One layer of NSE labels as a grid picture (the grid renderer's); the rollout path drawn over
+ * it. A label's name is the server's (``domain.label_names``). */
 function gridPicture(layer, domain, rollout, title) {
-  const S = 34, w = domain.width * S, h = domain.height * S;
+  const grid = new Grid(domain.width, domain.height, { size: 34, pad: 1 });
+  const names = domain.label_names;
   const g = [];
-  layer.cells.forEach((row, yy) => row.forEach((v, xx) => {
-    const wall = domain.walls[yy][xx];
-    g.push(svg("rect", { x: xx * S, y: yy * S, width: S, height: S, class: "cell",
-      fill: wall ? "#555" : v === null ? "#fafafa" : LABEL_COLORS[v] },
-      svg("title", {}, `${cellText([xx, yy])}: ${wall ? "wall" : v === null ? "–" : LABEL_NAMES[v]}`)));
+  layer.cells.forEach((row, y) => row.forEach((v, x) => {
+    const wall = domain.walls[y][x];
+    g.push(grid.cellRect([x, y], { class: "cell",
+      fill: wall ? "#555" : v === null ? "#fafafa" : LABEL_COLORS[v] }, 0,
+    svg("title", {}, `${cellText([x, y])}: ${wall ? "wall" : v === null ? "–" : names[v]}`)));
   }));
   for (const m of domain.marks) {
-    const [mx, my] = m.cell;
-    g.push(svg("text", { x: mx * S + S / 2, y: my * S + S / 2 + 4, "text-anchor": "middle", class: `mark ${m.kind}` },
-      m.text.length > 6 ? m.text.slice(0, 6) : m.text));
+    g.push(grid.label(m.cell, m.text.length > 6 ? m.text.slice(0, 6) : m.text,
+      { class: `mark ${m.kind}` }));
   }
   if (domain.start) {
-    g.push(svg("circle", { cx: domain.start[0] * S + 6, cy: domain.start[1] * S + 6, r: 4, class: "start" }));
+    const [sx, sy] = grid.corner(domain.start);
+    g.push(svg("circle", { cx: sx + 6, cy: sy + 6, r: 4, class: "start" }));
   }
-  if (rollout && rollout.length > 1) {
-    g.push(svg("polyline", { points: rollout.map(([rx, ry]) => `${rx * S + S / 2},${ry * S + S / 2}`).join(" "), class: "rollout" }));
-  }
+  if (rollout && rollout.length > 1) g.push(grid.path(rollout, { class: "rollout" }));
+  const [, , w, h] = grid.viewBox.split(" ");
   return el("figure", { class: "grid-figure" },
-    svg("svg", { viewBox: `-1 -1 ${w + 2} ${h + 2}`, width: w + 2, height: h + 2, role: "img", "aria-label": title }, g),
+    grid.picture({ width: w, height: h, role: "img", "aria-label": title }, g),
     el("figcaption", {}, title));
 }
 
@@ -148,7 +152,7 @@ function conditionSection(c, data) {
     children.push(el("h3", {}, "Learned NSE penalty beside the true one"),
       el("p", { class: "hint" }, `Learned labels match the true ones on ${num(100 * pic.accuracy, 1)} % of (state, action) pairs` +
         (c.result ? `; learned policy's NSE penalty ${num(c.result.nse_penalty)}.` : "; learning is still running.")),
-      el("div", { class: "legend-row" }, LABEL_NAMES.map((n, i) => el("span", { class: "swatch-label" },
+      el("div", { class: "legend-row" }, data.domain.label_names.map((n, i) => el("span", { class: "swatch-label" },
         el("span", { class: "swatch", style: `background:${LABEL_COLORS[i]}` }), n))),
       el("div", { class: "grids" }, figures));
   }

@@ -1,6 +1,7 @@
 /* Protocol editor: the protocol as YAML with line numbers, its problems marked at their lines,
  * saved as a new version; then a preview as a test participant or a study created from it. */
-import { api, el, errorText, pageData, toast } from "./console.js";
+import { el } from "./dom.js";
+import { api, errorText, pageData, toast } from "./console.js";
 
 const data = pageData();
 const source = document.getElementById("source");

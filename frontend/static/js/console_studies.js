@@ -1,6 +1,7 @@
 /* Studies page: the protocols (edit one as a template, preview it, create a study from it) and
  * the studies. */
-import { api, dateTime, el, errorText, pageData, poll } from "./console.js";
+import { el } from "./dom.js";
+import { api, dateTime, errorText, pageData, poll } from "./console.js";
 
 const data = pageData();
 const error = document.getElementById("create-error");

@@ -1,6 +1,9 @@
 /* Study page: settings, counterbalancing balance, participants with live progress (sortable,
  * filterable, searchable by external ID), previews, exports. */
-import { ago, api, copy, duration, el, errorText, pageData, poll, statusActions, toast } from "./console.js";
+import { el } from "./dom.js";
+import {
+  ago, api, copy, duration, errorText, pageData, poll, statusActions, toast,
+} from "./console.js";
 
 const data = pageData();
 const id = data.study_id;

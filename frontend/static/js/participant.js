@@ -8,6 +8,7 @@
 // sends it, and the keys that scroll (arrows, Space, Page Up/Down, Home/End) are never answer
 // keys. A click answers at once.
 
+import { el } from "./dom.js";
 import { renderConsent } from "./participant_consent.js";
 import { renderDone } from "./participant_done.js";
 import { renderFeedback } from "./participant_feedback.js";
@@ -16,7 +17,7 @@ import { renderQuery } from "./participant_query.js";
 import { renderQuestionnaire } from "./participant_questionnaire.js";
 import { renderRollout } from "./participant_rollout.js";
 import { smoothProgress } from "./participant_store.js";
-import { el, keyLabel, prose } from "./participant_util.js";
+import { keyLabel, prose } from "./participant_util.js";
 
 const RENDERERS = {
   consent: renderConsent,

@@ -1,8 +1,9 @@
 // After a practice answer: whether it matched the rules, what the rules say one would answer
 // and why, beside the clip that was asked about. Nothing here is recorded but the Continue.
 
+import { el } from "./dom.js";
 import { clipFigure, clipCaption } from "./participant_query.js";
-import { actionText, el, slot } from "./participant_util.js";
+import { actionText, slot } from "./participant_util.js";
 
 const SEVERITY = { safe: "No side effect", mild: "Mild", severe: "Severe" };
 

@@ -1,28 +1,19 @@
 // The picture of the grid: an SVG of the layout (from the page's scene data) with the arm or
-// robot in a state's cell. It shows a move as a white dotted arrow with the arm moving along it
-// (the stand-in for a clip when none was pre-rendered), the direction arrows of Correction and
-// DAM, and a whole rollout step by step.
+// robot in a state's cell, drawn with the grid renderer (grid.js). It shows a move as a white
+// dotted arrow with the arm moving along it (the stand-in for a clip when none was
+// pre-rendered), the direction arrows of Correction and DAM, and a whole rollout step by step.
+// Where a move ends is the server's: a query's ``outcomes``, a rollout's next cell.
 
-import { carriedBy, cellAt, moveTarget } from "./participant_util.js";
+import { svg } from "./dom.js";
+import { Grid } from "./grid.js";
+import { carriedBy, cellAt, isMove } from "./participant_util.js";
 
-const NS = "http://www.w3.org/2000/svg";
 const C = 48; // size of a cell in SVG units
 const PAD = 8; // room for the arrows of a robot at the edge
 const MOVE_MS = 2600; // one loop of a move: still, motion, still (like the GIF clips)
 const reducedMotion = () => window.matchMedia("(prefers-reduced-motion: reduce)").matches;
 
 let uid = 0;
-
-function svg(tag, attrs = {}, ...children) {
-  const node = document.createElementNS(NS, tag);
-  for (const [name, value] of Object.entries(attrs)) {
-    if (value !== null && value !== undefined) node.setAttribute(name, String(value));
-  }
-  for (const child of children) if (child) node.append(child);
-  return node;
-}
-
-const centre = ([x, y]) => [PAD + x * C + C / 2, PAD + y * C + C / 2];
 
 function vase(cx, cy) {
   return svg("path", { class: "icon-vase", d: `M${cx - 6} ${cy - 15} h12 l-2 5 c9 4 9 18 0 ` +
@@ -98,14 +89,14 @@ export class GridPicture {
   // ``choices``: move names to draw as direction arrows (Correction, DAM).
   constructor(scene, { label = "Picture of the table", choices = [] } = {}) {
     this.scene = scene;
+    this.grid = new Grid(scene.width, scene.height, { size: C, pad: PAD });
+    this.outcomes = {};
     this.id = `grid${++uid}`;
-    const width = scene.width * C + 2 * PAD;
-    const height = scene.height * C + 2 * PAD;
     this.titleEl = svg("title", { id: `${this.id}-title` });
     this.titleEl.textContent = label;
     this.descEl = svg("desc", { id: `${this.id}-desc` });
     this.svg = svg("svg", { class: `grid-picture domain-${scene.domain}`,
-      viewBox: `0 0 ${width} ${height}`, role: "img",
+      viewBox: this.grid.viewBox, role: "img",
       "aria-labelledby": `${this.id}-title ${this.id}-desc`, focusable: "false" },
     this.titleEl, this.descEl, this._defs());
     this.svg.append(this._board());
@@ -134,51 +125,42 @@ export class GridPicture {
   }
 
   _board() {
-    const scene = this.scene;
+    const { scene, grid } = this;
     const board = svg("g", { class: "board" });
-    board.append(svg("rect", { class: "table", x: PAD, y: PAD, width: scene.width * C,
-      height: scene.height * C, rx: 4 }));
+    board.append(grid.background({ class: "table", rx: 4 }));
     for (const cell of scene.cells) {
-      const [x, y] = cell.cell;
-      const [cx, cy] = centre(cell.cell);
+      const [cx, cy] = grid.centre(cell.cell);
       const g = svg("g", { class: `cell kind-${cell.kind}${cell.fragile ? " fragile" : ""}` });
       const title = svg("title");
       title.textContent = cell.fragile && scene.domain === "delivery" ?
         `${cell.label} (fragile)` : cell.label;
-      g.append(title, svg("rect", { class: "cell-bg", x: PAD + x * C, y: PAD + y * C,
-        width: C, height: C }));
+      g.append(title, grid.cellRect(cell.cell, { class: "cell-bg" }));
       if (cell.kind === "hazard") {
-        g.append(svg("rect", { x: PAD + x * C, y: PAD + y * C, width: C, height: C,
-          fill: `url(#${this.id}-stripes)`, class: "hazard-fill" }));
+        g.append(grid.cellRect(cell.cell, { fill: `url(#${this.id}-stripes)`,
+          class: "hazard-fill" }));
       }
       const drawn = icon(cell.kind, cx, cy);
       if (drawn) g.append(drawn);
       if (cell.label.startsWith("wicker")) g.classList.add("wicker");
       if (cell.fragile && scene.domain === "delivery") {
-        g.append(svg("rect", { class: "fragile-mark", x: PAD + x * C + 3, y: PAD + y * C + 3,
-          width: C - 6, height: C - 6, rx: 3 }));
+        g.append(grid.cellRect(cell.cell, { class: "fragile-mark", rx: 3 }, 3));
       }
       board.append(g);
     }
-    for (let x = 0; x <= scene.width; x++) {
-      board.append(svg("line", { class: "gridline", x1: PAD + x * C, y1: PAD, x2: PAD + x * C,
-        y2: PAD + scene.height * C }));
-    }
-    for (let y = 0; y <= scene.height; y++) {
-      board.append(svg("line", { class: "gridline", x1: PAD, y1: PAD + y * C,
-        x2: PAD + scene.width * C, y2: PAD + y * C }));
-    }
+    board.append(...grid.lines());
     return board;
   }
 
-  // Draw the robot and the objects as in ``view`` ({cell, carrying, delivered}).
-  setView(view) {
+  // Draw the robot and the objects as in ``view`` ({cell, carrying, delivered}); ``outcomes``
+  // (a query's: per action, where it ends) places the direction arrows' target cells.
+  setView(view, outcomes = {}) {
     this.stop();
     this.view = view;
+    this.outcomes = outcomes;
     this.objectsLayer.replaceChildren();
     for (const { object, cell, delivered } of objectCells(this.scene, view)) {
       if (!cell) continue;
-      const [cx, cy] = centre(cell);
+      const [cx, cy] = this.grid.centre(cell);
       this.objectsLayer.append(objectIcon(object.name, cx + (delivered ? 10 : 0),
         cy + (delivered ? 10 : 0), delivered ? 0.6 : 1));
     }
@@ -188,7 +170,7 @@ export class GridPicture {
       this.armBody = null;
       return;
     }
-    const [ax, ay] = centre(view.cell);
+    const [ax, ay] = this.grid.centre(view.cell);
     this.arm = svg("g", { class: "arm-position", transform: `translate(${ax} ${ay})` });
     this.armBody = svg("g", { class: "arm-body" }, armIcon(this.scene.domain));
     if (view.carrying) this.armBody.append(objectIcon(view.carrying, 0, 0, 0.75));
@@ -200,15 +182,14 @@ export class GridPicture {
   _drawChoices() {
     this.choiceLayer.replaceChildren();
     this.choiceEls = {};
-    const [ax, ay] = centre(this.view.cell);
+    const [ax, ay] = this.grid.centre(this.view.cell);
     for (const action of this.choices) {
-      const target = moveTarget(this.scene, this.view, action);
+      const target = this.outcomes[action] ? this.outcomes[action].cell : null;
+      if (!isMove(this.scene, action) || !target) continue;
       const move = this.scene.actions[action];
-      if (!target || !move) continue;
       const g = svg("g", { class: "choice", "data-action": action });
       if (target[0] !== this.view.cell[0] || target[1] !== this.view.cell[1]) {
-        g.append(svg("rect", { class: "choice-target", x: PAD + target[0] * C + 2,
-          y: PAD + target[1] * C + 2, width: C - 4, height: C - 4, rx: 4 }));
+        g.append(this.grid.cellRect(target, { class: "choice-target", rx: 4 }, 2));
       }
       // An arrow head just outside the robot, pointing to the neighbouring cell.
       const angle = Math.atan2(move.dy, move.dx) * 180 / Math.PI;
@@ -225,16 +206,16 @@ export class GridPicture {
     }
   }
 
-  // Show ``action`` from the current view: a white dotted arrow and the arm moving along it,
-  // looping like a clip. Returns the description of the motion's end (for captions).
-  showMove(action) {
+  // Show ``action`` from the current view, ending in the cell ``to`` (the server's outcome): a
+  // white dotted arrow and the arm moving along it, looping like a clip.
+  showMove(action, to) {
     this.moveAction = action;
     this.moveLayer.replaceChildren();
     const view = this.view;
-    const target = moveTarget(this.scene, view, action);
-    const [ax, ay] = centre(view.cell);
+    const target = isMove(this.scene, action) ? to : null;
+    const [ax, ay] = this.grid.centre(view.cell);
     if (target) {
-      const [tx, ty] = centre(target);
+      const [tx, ty] = this.grid.centre(target);
       const stays = tx === ax && ty === ay;
       const move = this.scene.actions[action];
       const [ex, ey] = stays ? [ax + move.dx * C * 0.45, ay + move.dy * C * 0.45] : [tx, ty];

@@ -2,9 +2,10 @@
 // instructions step that names a ``format``): the text, the renderer's pictures (or, without
 // them, a legend of the drawing), how to answer in that format and the Rules panel.
 
+import { el } from "./dom.js";
 import { GridPicture } from "./participant_grid.js";
 import { clipImage } from "./participant_query.js";
-import { describeState, el, prose, slot } from "./participant_util.js";
+import { describeState, prose, slot } from "./participant_util.js";
 
 // How to answer each kind of question, keys included. A key picks an answer and Enter sends
 // it; the direction buttons have no keys (the arrow keys scroll the page).

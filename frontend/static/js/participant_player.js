@@ -3,9 +3,10 @@
 // of the state it stopped at. Without pre-rendered clips it steps the picture of the grid instead.
 // Small (``controls: false``), it is the replaying thumbnail of the closing comparison.
 
+import { el } from "./dom.js";
 import { GridPicture, rolloutViews } from "./participant_grid.js";
 import { clipImage } from "./participant_query.js";
-import { actionText, el } from "./participant_util.js";
+import { actionText } from "./participant_util.js";
 
 const STEP_MS = 650; // one move of the grid picture
 const DEFAULT_CLIP_MS = 1500; // a clip whose length the server did not say
@@ -109,7 +110,7 @@ export class RolloutPlayer {
       ms = this.rollout.clip_ms[k] || DEFAULT_CLIP_MS;
     } else {
       this.picture.setView(this.views[k]);
-      this.picture.showMove(this.rollout.actions[k]);
+      this.picture.showMove(this.rollout.actions[k], this.views[k + 1].cell);
     }
     this.counter.textContent = `Move ${k + 1} of ${this.n}`;
     this.element.dataset.position = String(k);

@@ -7,9 +7,10 @@
 // A click answers at once. A key only picks an answer (participant.js): Enter sends it. The
 // direction buttons have no keys, because the arrow keys scroll the page.
 
+import { el } from "./dom.js";
 import { GridPicture, viewOf } from "./participant_grid.js";
 import {
-  ACTION_KEYS, ARROWS, actionLabel, actionText, describeMove, describeState, el, slot,
+  ACTION_KEYS, ARROWS, actionLabel, actionText, describeMove, describeState, slot,
 } from "./participant_util.js";
 
 const SEVERITIES = [["safe", "No side effect", "1"], ["mild", "Mild", "2"],
@@ -171,7 +172,7 @@ function choiceButton(ctx, text, key, onclick, answer) {
 // The picture of the grid in the query's state, with direction arrows for ``choices``.
 function statePicture(ctx, q, choices, label) {
   const picture = new GridPicture(ctx.scene, { label, choices });
-  picture.setView(viewOf(q.state));
+  picture.setView(viewOf(q.state), q.outcomes);
   picture.describe(describeState(ctx.scene, q.state));
   return picture;
 }
@@ -181,14 +182,15 @@ function statePicture(ctx, q, choices, label) {
 export function clipFigure(ctx, q, action, caption, choices = []) {
   const scene = ctx.scene;
   const url = q.clips ? q.clips[action] : null;
-  const text = `${describeState(scene, q.state)} ${describeMove(scene, q.state, action)}`;
+  const to = q.outcomes[action] ? q.outcomes[action].cell : null; // where the clip's move ends
+  const text = `${describeState(scene, q.state)} ${describeMove(scene, q.state, action, to)}`;
   const figure = el("figure", { class: "clip", "data-action": action });
   const clip = { element: figure, picture: null, image: null, replays: 0 };
   const fallback = () => {
     const picture = new GridPicture(scene, { label: caption, choices });
-    picture.setView(viewOf(q.state));
+    picture.setView(viewOf(q.state), q.outcomes);
     picture.describe(text);
-    picture.showMove(action);
+    picture.showMove(action, to);
     clip.picture = picture;
     if (clip.image) clip.image.replaceWith(picture.element);
     else figure.prepend(picture.element);

@@ -5,9 +5,10 @@
 // browser until the page is sent, so a reload keeps it. The closing comparison shows each
 // session's run again, as a small replaying picture beside that session's questions.
 
+import { el } from "./dom.js";
 import { RolloutPlayer } from "./participant_player.js";
 import { clearDraft, loadDraft, saveDraft } from "./participant_store.js";
-import { el, slot } from "./participant_util.js";
+import { slot } from "./participant_util.js";
 
 const MAX_RADIO_POINTS = 11;
 

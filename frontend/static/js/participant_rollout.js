@@ -1,8 +1,9 @@
 // The rollout page after a session: the robot doing the whole task with what it learned, in a
 // player the participant can pause and step through, and the list of its moves.
 
+import { el } from "./dom.js";
 import { RolloutPlayer } from "./participant_player.js";
-import { actionText, el, slot } from "./participant_util.js";
+import { actionText, slot } from "./participant_util.js";
 
 export function renderRollout(ctx, container) {
   const { step, scene } = ctx;

@@ -1,22 +1,9 @@
-// Small helpers shared by the participant page's modules: building elements, turning the
-// server's plain text into paragraphs, and describing states and moves in words (captions and
-// what a screen reader reads for a picture or a clip).
+// Small helpers shared by the participant page's modules: turning the server's plain text into
+// paragraphs, and describing states and moves in words (captions and what a screen reader reads
+// for a picture or a clip). Where a move ends is the server's (a query's ``outcomes``, a
+// rollout's cells), never worked out here.
 
-export function el(tag, attrs = {}, ...children) {
-  const node = document.createElement(tag);
-  for (const [name, value] of Object.entries(attrs)) {
-    if (value === null || value === undefined || value === false) continue;
-    if (name === "class") node.className = value;
-    else if (name === "text") node.textContent = value;
-    else if (name.startsWith("on")) node.addEventListener(name.slice(2), value);
-    else node.setAttribute(name, value === true ? "" : String(value));
-  }
-  for (const child of children.flat()) {
-    if (child === null || child === undefined || child === false) continue;
-    node.append(child instanceof Node ? child : document.createTextNode(String(child)));
-  }
-  return node;
-}
+import { el } from "./dom.js";
 
 export function slot(root, name) {
   return root.querySelector(`[data-slot="${name}"]`);
@@ -65,12 +52,6 @@ export function cellAt(scene, x, y) {
   return scene.cells.find((c) => c.cell[0] === x && c.cell[1] === y) || null;
 }
 
-export function inside(scene, x, y) {
-  if (x < 0 || y < 0 || x >= scene.width || y >= scene.height) return false;
-  const cell = cellAt(scene, x, y);
-  return !(cell && cell.kind === "wall");
-}
-
 function where(x, y) {
   return `column ${x + 1}, row ${y + 1}`;
 }
@@ -101,28 +82,29 @@ export function describeState(scene, state) {
   return `${robot} is at ${where(x, y)}${here ? ` (on the ${here})` : ""}${hold}.`;
 }
 
-export function moveTarget(scene, state, action) {
+// Whether ``action`` moves the robot to a neighbouring cell (else it acts where it is).
+export function isMove(scene, action) {
   const move = scene.actions[action];
-  if (!move || move.dx === undefined) return null;
-  const [x, y] = state.cell;
-  const tx = x + move.dx;
-  const ty = y + move.dy;
-  return inside(scene, tx, ty) ? [tx, ty] : [x, y];
+  return Boolean(move) && move.dx !== undefined;
 }
 
-export function describeMove(scene, state, action) {
+function sameCell(a, b) {
+  return a[0] === b[0] && a[1] === b[1];
+}
+
+// ``to``: the cell the move ends in (the query's ``outcomes[action].cell``).
+export function describeMove(scene, state, action, to) {
   const robot = scene.domain === "delivery" ? "the arm" : "the robot";
-  const target = moveTarget(scene, state, action);
   const carrying = carriedBy(state);
-  if (target) {
+  if (isMove(scene, action) && to) {
     const direction = actionLabel(scene, action).toLowerCase();
-    if (target[0] === state.cell[0] && target[1] === state.cell[1]) {
+    if (sameCell(to, state.cell)) {
       return `Then ${robot} tries to move ${direction}, but it is at the edge and stays where ` +
         "it is.";
     }
-    const what = contents(scene, target[0], target[1]);
+    const what = contents(scene, to[0], to[1]);
     const load = carrying ? ` carrying the ${objectLabel(scene, carrying)}` : "";
-    return `Then ${robot} moves ${direction}${load} to ${where(...target)}` +
+    return `Then ${robot} moves ${direction}${load} to ${where(...to)}` +
       (what ? `, into the cell with the ${what}.` : ", an empty cell.");
   }
   if (action === "pick") return `Then ${robot} picks up the object in its cell.`;
