@@ -2,7 +2,7 @@
 
 ``dry_run`` walks N simulated participants, each with preferences of their own
 (``app.afs.preferences.draw_preferences``), through a protocol's step machine
-(``app.study.session``: the same ``new_session`` / ``answer_step`` the server calls, without a
+(``app.study.machine``: the same ``new_session`` / ``answer_step`` the server calls, without a
 database), in the protocol's counterbalanced orders. A participant
 
 * answers every query as the simulated human does (true labels, softmax over safe actions);
@@ -37,7 +37,7 @@ from app.study.bot import ParticipantBot
 from app.study.context import SessionContext
 from app.study.counterbalance import assign_order
 from app.study.protocol import Protocol
-from app.study.session import answer_step, current_step, new_session
+from app.study.machine import answer_step, current_step, new_session
 
 #: The objective measures planned for: column of the results -> what it is.
 MEASURES = {"mean_penalty": "NSE penalty per run", "nse_occurrences": "NSEs per run (mild + "

@@ -26,10 +26,23 @@ CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networki
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts" / "e2e"
 ADMIN_TOKEN = "e2e-admin-token"
 
-playwright_api = pytest.importorskip("playwright.sync_api",
-                                     reason="Playwright is not installed (pip install playwright)")
+#: ``AFS_REQUIRE_BROWSER=1`` (CI sets it) makes a missing browser a failure instead of a skip.
+REQUIRE_BROWSER = os.environ.get("AFS_REQUIRE_BROWSER", "") not in ("", "0")
+
+
+def _missing(reason: str) -> None:
+    if REQUIRE_BROWSER:
+        pytest.fail(f"AFS_REQUIRE_BROWSER is set, but the browser tests cannot run: {reason}",
+                    pytrace=False)
+    pytest.skip(reason, allow_module_level=True)
+
+
+try:
+    import playwright.sync_api as playwright_api
+except ImportError:
+    _missing("Playwright is not installed (pip install playwright)")
 if not CHROMIUM.exists():
-    pytest.skip(f"no chromium at {CHROMIUM} (apt-get install chromium)", allow_module_level=True)
+    _missing(f"no chromium at {CHROMIUM} (apt-get install chromium)")
 
 
 class Server:
@@ -127,7 +140,7 @@ def _open_page(browser, width: int, height: int):
     context = browser.new_context(viewport={"width": width, "height": height},
                                   reduced_motion="no-preference")
     page = context.new_page()
-    page.set_default_timeout(15_000)
+    page.set_default_timeout(60_000)  # generous: a busy machine is slow, never wrong
     errors: list[str] = []
     page.on("pageerror", lambda error: errors.append(str(error)))
     page.js_errors = errors  # checked by the tests: a page must not throw
