@@ -36,8 +36,8 @@ from app.experiments.power import TARGET_POWER, EffectEstimate, estimate_effect
 from app.study.bot import ParticipantBot
 from app.study.context import SessionContext
 from app.study.counterbalance import assign_order
-from app.study.protocol import Protocol
 from app.study.machine import answer_step, current_step, new_session
+from app.study.protocol import Protocol
 
 #: The objective measures planned for: column of the results -> what it is.
 MEASURES = {"mean_penalty": "NSE penalty per run", "nse_occurrences": "NSEs per run (mild + "
