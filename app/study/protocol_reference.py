@@ -18,6 +18,8 @@ STRATEGIES: dict[str, str] = {
     "cost_sensitive": "AFS critical states, always the cheapest format (lowest C)",
     "most_probable": "AFS critical states, always the format most likely answered (highest psi)",
     "ri": "RI baseline: random states, the format of highest expected information gain",
+    "correction_only": "AFS critical states, always asking for a Correction",
+    "random_format": "AFS critical states, a format drawn uniformly at random each round",
 }
 assert set(STRATEGIES) == set(STRATEGY_NAMES)  # a new strategy needs a line here
 
