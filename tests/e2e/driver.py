@@ -40,6 +40,16 @@ def finish_over_http(http: Any, token: str, bot: ParticipantBot) -> None:
         step = response.json()
 
 
+def settle_requests(page, tag: str) -> None:
+    """Until Playwright has reported every request the page started before this call: the
+    page fetches a marker address, and a page's requests are reported in the order it makes
+    them, so once the marker is seen the earlier ones have been seen too (no waiting for a
+    time in which they would probably have been sent)."""
+    marker = f"/healthz?settle={tag}"
+    with page.expect_request(lambda request: request.url.endswith(marker)):
+        page.evaluate("(url) => { fetch(url); }", marker)
+
+
 def wait_for_step(page, step_id: int) -> None:
     """Until the page shows step ``step_id`` and is ready for input."""
     page.wait_for_selector(f'#step[data-step-id="{step_id}"]:not([disabled])')

@@ -7,7 +7,14 @@ import io
 import json
 import time
 
-from tests.e2e.driver import answer_on_page, make_bot, page_name, screenshot, wait_for_step
+from tests.e2e.driver import (
+    answer_on_page,
+    make_bot,
+    page_name,
+    screenshot,
+    settle_requests,
+    wait_for_step,
+)
 
 
 def _rows(text: str) -> list[dict[str, str]]:
@@ -175,7 +182,7 @@ def test_double_click_submits_once(server, page):
     wait_for_step(page, 1)
     page.dblclick('#step [data-action="agree"]')
     wait_for_step(page, 2)
-    page.wait_for_timeout(300)
+    settle_requests(page, "double-click-consent")
     assert len(posts) == 1
     assert server.step(token)["step_id"] == 2
     bot = make_bot("kinova_delivery")
@@ -186,7 +193,7 @@ def test_double_click_submits_once(server, page):
     posts.clear()
     page.dblclick('#step [data-answer="yes"]')
     wait_for_step(page, step["step_id"] + 1)
-    page.wait_for_timeout(300)
+    settle_requests(page, "double-click-answer")
     assert len(posts) == 1
     responses = [r for r in _rows(server.export(participant["study_id"], "responses"))
                  if int(r["participant"]) == participant["id"]]

@@ -23,6 +23,7 @@ from tests.e2e.driver import (
     answer_on_page,
     make_bot,
     page_name,
+    settle_requests,
     wait_for_step,
 )
 
@@ -97,14 +98,27 @@ def open_viewport(browser, name: str):
 
 def check_scroll_keys(page, server, token: str, step: dict) -> None:
     """Every scroll key, with the focus on the page's first answer button and then on its
-    title, changes neither the page's step nor the server's."""
+    title, sends no answer: the page's requests are recorded while the keys are pressed and
+    until every request they could have started has been reported (an answer's POST starts in
+    the key's own handler)."""
     button = page.locator("#step [data-answer], #step [data-action='agree'], "
                           "#step [data-action='continue'], #step button[type='submit']").first
-    for focus in (button, page.locator("#step .step-title").first):
-        focus.focus()
-        for key in SCROLL_KEYS:
-            page.keyboard.press(key)
-    page.wait_for_timeout(150)  # an answer sent would be on its way by now
+    posts: list[str] = []
+
+    def record(request) -> None:
+        if request.method == "POST":
+            posts.append(request.url)
+
+    page.on("request", record)
+    try:
+        for focus in (button, page.locator("#step .step-title").first):
+            focus.focus()
+            for key in SCROLL_KEYS:
+                page.keyboard.press(key)
+        settle_requests(page, f"scroll-keys-{step['step_id']}")
+    finally:
+        page.remove_listener("request", record)
+    assert not posts, f"a scroll key answered {step['step_id']}: {posts}"
     assert page.get_attribute("#step", "data-step-id") == str(step["step_id"])
     assert server.step(token)["step_id"] == step["step_id"], f"a scroll key answered {step}"
     page.evaluate("window.scrollTo(0, 0)")
