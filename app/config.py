@@ -31,9 +31,10 @@ class Settings(BaseSettings):
     contexts and their domains' model caches (``AFS_STUDY_CACHE_SIZE``), fitted models and
     predictions per domain (``AFS_MODEL_CACHE_SIZE``), loaded domains and their plans
     (``AFS_DOMAIN_CACHE_SIZE``), per-participant memos such as tree seeds
-    (``AFS_PARTICIPANT_CACHE_SIZE``). ``AFS_RESOURCE_DIR`` (read by ``app.resources``, which the
-    protocol loader uses too) names a folder holding migrations/, frontend/ and
-    study_protocols/ in place of the packaged ones.
+    (``AFS_PARTICIPANT_CACHE_SIZE``). The robot clips' size and motion frames
+    (``AFS_CLIP_WIDTH``, ``AFS_CLIP_HEIGHT``, ``AFS_CLIP_MOVE_FRAMES``). ``AFS_RESOURCE_DIR``
+    (read by ``app.resources``, which the protocol loader uses too) names a folder holding
+    migrations/, frontend/ and study_protocols/ in place of the packaged ones.
     """
 
     model_config = SettingsConfigDict(env_prefix="AFS_")
@@ -64,6 +65,18 @@ class Settings(BaseSettings):
     model_cache_size: int = Field(default=256, ge=0)
     domain_cache_size: int = Field(default=32, ge=1)
     participant_cache_size: int = Field(default=256, ge=0)
+    # Robot clips: frame size and frames of motion per move (RenderSettings' width, height and
+    # move_frames; the defaults are its defaults). ``afs-study render`` draws clips so and a
+    # server looks for clips so: both are part of every clip's name. Smaller clips with fewer
+    # frames render much faster (the browser tests use 160 x 120 with 2 frames).
+    clip_width: int = Field(default=640, ge=16, le=4096)
+    clip_height: int = Field(default=480, ge=16, le=4096)
+    clip_move_frames: int = Field(default=11, ge=1, le=50)
+
+    def clip_options(self) -> dict[str, int]:
+        """The clip settings as ``RenderSettings`` fields (for ``render_settings``)."""
+        return {"width": self.clip_width, "height": self.clip_height,
+                "move_frames": self.clip_move_frames}
 
     def resolved_database_url(self) -> str:
         if self.database_url:

@@ -65,7 +65,8 @@ def create_app(database_url: str, admin_token: str,
                                 clip_cache=ClipCache(clip_dir or settings.data_dir / "clips"),
                                 protocol_dir=protocol_dir or settings.protocol_dir,
                                 study_cache_size=settings.study_cache_size,
-                                model_cache_size=settings.model_cache_size)
+                                model_cache_size=settings.model_cache_size,
+                                clip_options=settings.clip_options())
     memo.resize("domains", settings.domain_cache_size)
     memo.resize("participants", settings.participant_cache_size)
     for module in ROUTERS:

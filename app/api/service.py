@@ -73,6 +73,8 @@ class Runtime:
     protocol_dir: Path | None = None  # more protocols, by name (AFS_PROTOCOL_DIR)
     study_cache_size: int = 32
     model_cache_size: int = 256
+    #: The clips' RenderSettings fields (AFS_CLIP_*), as ``afs-study render`` drew them.
+    clip_options: dict[str, int] = field(default_factory=dict)
     #: Held only while a request holds the lock: at most one entry per request in flight.
     _locks: weakref.WeakValueDictionary[str, ParticipantLock] = field(
         default_factory=weakref.WeakValueDictionary)
@@ -110,7 +112,7 @@ class Runtime:
         if self.clip_cache is None:
             return None
         return self.clip_cache.index(
-            mdp, render_settings(protocol.queries.highlight_side_effects))
+            mdp, render_settings(protocol.queries.highlight_side_effects, **self.clip_options))
 
     def clip_index(self, study: Study) -> ClipIndex | None:
         """The pictures ``study`` may serve (``app.api.routes.clips``)."""

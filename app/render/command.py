@@ -33,8 +33,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="clip cache folder (default: <AFS_DATA_DIR>/clips, where the "
                              f"server looks; {DEFAULT_CACHE_DIR} unless AFS_DATA_DIR is set)")
     parser.add_argument("--jobs", type=int, default=1, help="rendering processes (default: 1)")
-    parser.add_argument("--width", type=int, default=RenderSettings.width)
-    parser.add_argument("--height", type=int, default=RenderSettings.height)
+    parser.add_argument("--width", type=int, default=None,
+                        help=f"frame width (default: AFS_CLIP_WIDTH, {RenderSettings.width}; "
+                             "a server finds only clips of its own AFS_CLIP_* settings)")
+    parser.add_argument("--height", type=int, default=None,
+                        help=f"frame height (default: AFS_CLIP_HEIGHT, {RenderSettings.height})")
     parser.add_argument("--highlight-side-effects", action="store_true",
                         help="mark collisions / NSEs in red (off by default: a colour cue "
                              "tells participants the answer)")
@@ -60,7 +63,10 @@ def run(args: argparse.Namespace) -> int:
     else:
         mdp = load_domain(args.domain, args.instance, layout_path=args.layout)
     cache_dir = Path(args.cache_dir) if args.cache_dir else Settings().data_dir / "clips"
-    settings = render_settings(highlight, width=args.width, height=args.height)
+    given = {"width": args.width, "height": args.height}
+    options = {**Settings().clip_options(),
+               **{name: value for name, value in given.items() if value is not None}}
+    settings = render_settings(highlight, **options)
     requests = clip_requests(mdp)
     print(f"{mdp.name}/{mdp.instance}: {len(requests)} pictures "
           f"({mdp.n_states} states, {int((~mdp.goal).sum())} of them not goals)")

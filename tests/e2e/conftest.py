@@ -53,6 +53,8 @@ class Server:
         self.api = httpx.Client(base_url=base_url, timeout=30,
                                 headers={"Authorization": f"Bearer {ADMIN_TOKEN}"})
         self._studies: dict[str, int] = {}
+        #: (width, height) of its pre-rendered clips; None: it has none (the page draws them).
+        self.clip_size: tuple[int, int] | None = None
 
     def study(self, protocol: str) -> int:
         """One study per protocol for the whole run (participants keep tests apart)."""
@@ -80,12 +82,12 @@ class Server:
 
 
 @contextmanager
-def _running(data_dir: Path) -> Iterator[Server]:
+def _running(data_dir: Path, env: dict[str, str] | None = None) -> Iterator[Server]:
     """The server on a fresh SQLite database in ``data_dir`` (its clips in ``data_dir/clips``,
-    more protocols in ``data_dir/protocols``)."""
+    more protocols in ``data_dir/protocols``), with more settings in ``env``."""
     (data_dir / "protocols").mkdir(exist_ok=True)  # tests add protocols here, then name them
     process = ServerProcess(f"sqlite:///{data_dir / 'study.db'}", data_dir, ADMIN_TOKEN,
-                            env={"AFS_PROTOCOL_DIR": str(data_dir / "protocols")})
+                            env={"AFS_PROTOCOL_DIR": str(data_dir / "protocols"), **(env or {})})
     process.start()
     server = Server(process.url, data_dir)
     try:
@@ -111,6 +113,32 @@ def clip_server(tmp_path_factory) -> Iterator[Server]:
     prerender_domain(load_protocol("vase_pilot").domain.load(), data_dir / "clips",
                      progress=False)
     with _running(data_dir) as server:
+        server.clip_size = (640, 480)  # the renderer's default size
+        yield server
+
+
+#: The 3-D clips of ``kinova_clip_server``: small and with few frames, so that they render in
+#: a fraction of the full size's time (the server finds them through the same settings).
+SMALL_CLIPS = {"AFS_CLIP_WIDTH": "160", "AFS_CLIP_HEIGHT": "120", "AFS_CLIP_MOVE_FRAMES": "2"}
+
+
+@pytest.fixture(scope="session")
+def kinova_clip_server(tmp_path_factory) -> Iterator[Server]:
+    """A server started after every clip of ``kinova_delivery`` (PyBullet, 3-D) was
+    pre-rendered, once per test session, at the small size of ``SMALL_CLIPS``."""
+    from app.config import Settings
+    from app.render import prerender_domain, render_settings
+    from app.study.protocol import load_protocol
+
+    data_dir = tmp_path_factory.mktemp("e2e-kinova-clip-server")
+    protocol = load_protocol("kinova_delivery")
+    options = Settings(**{name[4:].lower(): value for name, value in SMALL_CLIPS.items()})
+    settings = render_settings(protocol.queries.highlight_side_effects,
+                               **options.clip_options())
+    prerender_domain(protocol.domain.load(), data_dir / "clips", settings=settings,
+                     jobs=1, progress=False)
+    with _running(data_dir, env=SMALL_CLIPS) as server:
+        server.clip_size = (settings.width, settings.height)
         yield server
 
 

@@ -2,10 +2,14 @@
 what issue 13 asks of a study's dialogs.
 
 One walk per viewport of ``vase_pilot`` (every format, practice feedback, three sessions, their
-rollouts and the closing comparison) with its clips pre-rendered. On every step: the progress
-bar never goes back nor jumps more than 5 %; on the first page of each kind: no scroll key
-changes the step, axe-core finds nothing, a screenshot; on every question: the clip and the
-answers are on the screen together and no clip is drawn larger than it is.
+rollouts and the closing comparison; its top-down clips at their full size) and of
+``kinova_delivery`` (the 3-D clips of PyBullet, pre-rendered small to keep the test fast), each
+with every clip pre-rendered. On every step: the progress bar never goes back nor jumps more
+than 5 %; every clip and still the step names is an image (decoded: its frames, its size, not a
+blank) and the page shows those images, never its own drawing of the grid; on the first page
+of each kind: no scroll key changes the step, axe-core finds nothing, a screenshot; on every
+question: the clip and the answers are on the screen together and no clip is drawn larger than
+it is.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import json
 from pathlib import Path
 
 import pytest
+from PIL import Image, ImageChops
 
 from tests.e2e.conftest import fresh_folder
 from tests.e2e.driver import (
@@ -30,6 +35,9 @@ from tests.e2e.driver import (
 AXE = Path(__file__).with_name("node_modules") / "axe-core" / "axe.min.js"
 VIEWPORTS = {"desktop": (1280, 800), "phone": (360, 740)}
 PROTOCOL = "vase_pilot"
+#: The walked protocols and the server fixture with their clips pre-rendered.
+WALKS = {"vase_pilot": "clip_server", "kinova_delivery": "kinova_clip_server"}
+MIN_CLIP_BYTES = 500  # a real picture of the scene; a blank or broken file is smaller
 MAX_JUMP = 5.0  # percent of the bar per step
 
 #: Every clip on the page and every answer button: on the screen? larger than the picture?
@@ -89,7 +97,7 @@ def open_viewport(browser, name: str):
                                   has_touch=phone, is_mobile=phone,
                                   reduced_motion="no-preference")
     page = context.new_page()
-    page.set_default_timeout(15_000)
+    page.set_default_timeout(60_000)  # generous: a busy machine is slow, never wrong
     errors: list[str] = []
     page.on("pageerror", lambda error: errors.append(str(error)))
     page.js_errors = errors
@@ -122,6 +130,83 @@ def check_scroll_keys(page, server, token: str, step: dict) -> None:
     assert page.get_attribute("#step", "data-step-id") == str(step["step_id"])
     assert server.step(token)["step_id"] == step["step_id"], f"a scroll key answered {step}"
     page.evaluate("window.scrollTo(0, 0)")
+
+
+def step_pictures(step: dict) -> tuple[list[str | None], list[str | None]]:
+    """The clips (moves) and stills a step names."""
+    if step["kind"] in ("query", "feedback"):
+        query = step["query"]
+        stills = [query["still"]] if query["format"] == "dam" else []
+        return list(query["clips"].values()), stills
+    if step["kind"] == "rollout":
+        return step["rollout"]["clips"], step["rollout"]["stills"]
+    if step["kind"] == "questionnaire":
+        runs = list((step.get("rollouts") or {}).values())
+        return [c for r in runs for c in r["clips"]], [s for r in runs for s in r["stills"]]
+    if step["kind"] == "instructions":
+        pictures = step.get("pictures") or []
+        return ([p["url"] for p in pictures if p["duration_ms"] > 0],
+                [p["url"] for p in pictures if p["duration_ms"] == 0])
+    return [], []
+
+
+def check_picture(server, url: str | None, moving: bool, decoded: dict[str, str]) -> None:
+    """``url`` is a picture of the clip size: a clip has frames that differ (something moves),
+    a still one frame; neither is a blank. Each address is fetched and decoded once."""
+    assert url, "a step without its picture's address (the page would draw the grid)"
+    if url in decoded:
+        return
+    response = server.api.get(url)
+    assert response.status_code == 200, (url, response.status_code)
+    assert len(response.content) >= MIN_CLIP_BYTES, (url, len(response.content))
+    with Image.open(io.BytesIO(response.content)) as image:
+        assert image.format in ("WEBP", "PNG", "GIF"), (url, image.format)
+        assert image.size == server.clip_size, (url, image.size, server.clip_size)
+        frames = []
+        for index in range(getattr(image, "n_frames", 1)):
+            image.seek(index)
+            frames.append(image.convert("RGB"))
+    low, high = zip(*frames[0].getextrema(), strict=True)
+    assert max(high) - min(low) > 32, f"{url}: a blank picture"
+    if moving:
+        assert len(frames) >= 2, f"{url}: a clip of one frame"
+        assert any(ImageChops.difference(frames[0], f).getbbox() for f in frames[1:]), (
+            f"{url}: nothing moves in the clip")
+    else:
+        assert len(frames) == 1, f"{url}: a still of {len(frames)} frames"
+    decoded[url] = image.format
+
+
+#: The pictures the page shows in the step, once every image on it has loaded (a player may
+#: change its image meanwhile): their addresses and sizes, and its own drawings of the grid.
+PAGE_PICTURES = """() => {
+  const images = [...document.querySelectorAll('#step img')];
+  if (!images.every((i) => i.complete && i.naturalWidth > 0)) return null;
+  return {
+    images: images.map((i) => ({ src: new URL(i.src).pathname, width: i.naturalWidth,
+      height: i.naturalHeight })),
+    drawn: document.querySelectorAll('#step svg.grid-picture').length,
+  };
+}"""
+
+
+def check_clips(page, server, step: dict, decoded: dict[str, str]) -> None:
+    """Every picture of the step is a decoded image of the clip size, and the page shows them
+    as images (a clip that failed to load would be replaced by the page's drawing)."""
+    clips, stills = step_pictures(step)
+    for url in clips:
+        check_picture(server, url, True, decoded)
+    for url in stills:
+        check_picture(server, url, False, decoded)
+    if not clips and not stills:
+        return
+    shown = page.wait_for_function(PAGE_PICTURES).json_value()
+    assert not shown["drawn"], f"step {step['step_id']}: the page drew the grid itself"
+    assert shown["images"], f"step {step['step_id']}: no picture on the page"
+    names = set(clips) | set(stills)
+    for image in shown["images"]:
+        assert (image["width"], image["height"]) == server.clip_size, (image, server.clip_size)
+        assert image["src"].split("#")[0] in names, (image, names)
 
 
 def check_layout(page, name: str, kind: str) -> None:
@@ -190,15 +275,17 @@ def check_player(page) -> None:
 
 
 @pytest.mark.parametrize("viewport", list(VIEWPORTS))
-def test_a_whole_session(clip_server, browser, axe_source,
-                                                   walk_folder, viewport):
+@pytest.mark.parametrize("protocol_name", list(WALKS))
+def test_a_whole_session(request, browser, axe_source, walk_folder, protocol_name, viewport):
     from app.study.protocol import load_protocol
 
-    rules = load_protocol(PROTOCOL).rules
-    server = clip_server
-    participant = server.new_participant(PROTOCOL)
+    protocol = load_protocol(protocol_name)
+    rules = protocol.rules
+    server = request.getfixturevalue(WALKS[protocol_name])
+    participant = server.new_participant(protocol_name)
     token = participant["token"]
-    bot = make_bot(PROTOCOL, seed=7, skip_rate=0.1)
+    bot = make_bot(protocol_name, seed=7, skip_rate=0.1)
+    decoded: dict[str, str] = {}  # picture address -> its format, once decoded
     context, page = open_viewport(browser, viewport)
     seen: set[str] = set()
     found: dict[str, list] = {}
@@ -218,10 +305,11 @@ def test_a_whole_session(clip_server, browser, axe_source,
             name = page_name(step)
             kind = step["kind"]
             check_layout(page, name, kind)
+            check_clips(page, server, step, decoded)
             if name not in seen:
                 seen.add(name)
                 found[name] = axe_violations(page, axe_source)
-                shot(page, walk_folder, f"{viewport}-{name}")
+                shot(page, walk_folder, f"{protocol_name}-{viewport}-{name}")
                 if kind != "done":
                     check_scroll_keys(page, server, token, step)
                 if kind == "query" or (kind == "instructions" and step.get("format")):
@@ -244,17 +332,18 @@ def test_a_whole_session(clip_server, browser, axe_source,
         else:
             raise AssertionError("the session did not end")
     finally:
-        (walk_folder / f"axe-{viewport}.json").write_text(json.dumps(found, indent=1))
+        (walk_folder / f"axe-{protocol_name}-{viewport}.json").write_text(
+            json.dumps(found, indent=1))
         context.close()
     assert not page.js_errors
     assert progress[-1][1] == 100
-    formats = {"approval", "annotated_approval", "correction", "annotated_correction",
-               "ranking", "dam"}
-    for fmt in formats:
+    for fmt in protocol.formats:
         assert f"query-{fmt}-training" in seen and f"feedback-{fmt}" in seen
     assert {"consent", "instructions", "rollout", "questionnaire-closing", "done"} <= seen
     assert reloads >= 2
-    assert ties, "the bot never said About the same"
+    assert len([u for u in decoded if "/clips/" in u]) > 10, "too few pictures decoded"
+    if protocol.queries.about_the_same:
+        assert ties, "the bot never said About the same"
     rows = csv.DictReader(io.StringIO(server.export(participant["study_id"], "responses")))
     recorded = [json.loads(r["answer"]) for r in rows if int(r["participant"]) ==
                 participant["id"] and r["answer"]]

@@ -6,9 +6,12 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+import pytest
+
 import app.render
 from app.cli import main
-from app.render import ClipCache, RenderSettings, move_steps
+from app.config import Settings
+from app.render import ClipCache, RenderSettings, move_steps, render_settings
 from app.study.protocol import load_protocol
 
 SMALL = ["--width", "64", "--height", "48"]
@@ -25,6 +28,26 @@ def test_render_protocol_covers_every_move_of_its_domain(tmp_path, capsys):
     assert main(args) == 0  # a second run renders nothing new
     assert "0 rendered" in capsys.readouterr().out.splitlines()[-2]
     assert sorted(tmp_path.rglob("*.webp")) == files
+
+
+def test_clip_settings_default_to_the_renderers_defaults():
+    assert render_settings(**Settings().clip_options()) == RenderSettings()
+
+
+def test_render_draws_clips_of_the_clip_settings(tmp_path, monkeypatch: pytest.MonkeyPatch):
+    """``AFS_CLIP_*`` set the size and frames the command draws (a server with the same
+    settings looks for exactly these names); ``--width`` still wins over the setting."""
+    for name, value in {"WIDTH": "64", "HEIGHT": "48", "MOVE_FRAMES": "2"}.items():
+        monkeypatch.setenv(f"AFS_CLIP_{name}", value)
+    args = ["render", "--protocol", "vase_pilot", "--cache-dir", str(tmp_path), "--no-progress"]
+    assert main(args) == 0
+    mdp = load_protocol("vase_pilot").domain.load()
+    cache = ClipCache(tmp_path)
+    assert cache.index(mdp, RenderSettings(width=64, height=48, move_frames=2)) is not None
+    assert cache.index(mdp, RenderSettings(width=64, height=48)) is None  # other frames
+    assert cache.index(mdp, render_settings(**Settings().clip_options())) is not None
+    assert main([*args, "--width", "80"]) == 0
+    assert cache.index(mdp, RenderSettings(width=80, height=48, move_frames=2)) is not None
 
 
 def test_app_render_imports_app_afs_and_libraries_only():
