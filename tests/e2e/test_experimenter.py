@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import io
 import threading
-import time
 import zipfile
 from pathlib import Path
 
@@ -174,13 +173,12 @@ def test_an_experimenter_runs_a_prolific_study_from_the_console(server, browser,
             for seed, pid in enumerate(pids)]
     for bot in bots:
         bot.start()
-    deadline = time.monotonic() + 240
-    while time.monotonic() < deadline and (any(b.is_alive() for b in bots) or not errors and
-                                           page.locator("code.completion-code").count() < 2):
-        time.sleep(0.5)
+    for bot in bots:  # each ends when its participant is done (or failed)
+        bot.join(timeout=600)
+    assert not any(bot.is_alive() for bot in bots), "a simulated participant never finished"
     assert not errors, errors
     page.wait_for_function("document.querySelectorAll('#participants code.completion-code')"
-                           ".length === 2")
+                           ".length === 2", timeout=60_000)
     table = page.inner_text("#participants")
     assert all(pid in table for pid in pids) and table.count("PAID2027") == 2
     _fits_1280(page)
