@@ -4,9 +4,10 @@ Starts ``afs-study serve`` (``soak.start_server``) on the given database with a 
 protocol, asks each worker for a step so that it loads the study, waits ``--settle`` seconds and
 prints each worker's resident set (RSS: every page it maps, shared libraries included), its
 proportional share (PSS: a page shared by n processes counts 1/n) and what is its alone (USS),
-and which of the heavy libraries a worker has imported. The target is an idle worker's RSS
-under 200 MB. ``--code DIR`` measures another checkout of the code (e.g. an earlier commit's
-``git archive``), run with the same interpreter.
+and which of the heavy libraries a worker has imported, and the RSS of each worker's report
+process (``app.api.report_jobs``), which holds the analysis libraries. The target is an idle
+worker's RSS under 200 MB. ``--code DIR`` measures another checkout of the code (e.g. an
+earlier commit's ``git archive``), run with the same interpreter.
 
     .venv/bin/python benchmarks/worker_memory.py --database-url postgresql://.../afs_memory
 """
@@ -63,6 +64,9 @@ def main() -> int:
                 rss, pss, uss = (v / 2**20 for v in (info.rss, info.pss, info.uss))
                 worst = max(worst, rss)
                 print(f"  worker {pid}: RSS {rss:6.1f} MB  PSS {pss:6.1f} MB  USS {uss:6.1f} MB")
+                for child in psutil.Process(pid).children():  # its report process
+                    print(f"    its report process {child.pid}: RSS "
+                          f"{child.memory_info().rss / 2**20:6.1f} MB")
         finally:
             server.terminate()
             server.wait(60)

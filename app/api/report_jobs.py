@@ -6,7 +6,9 @@ in every worker for its whole life, and a report computed in a worker would hold
 interpreter while participants wait. Here a report runs in a child process of its own (one
 per server process, started with ``spawn`` at the first report so it shares nothing with
 the worker), which opens the database by URL, computes, and sends the finished bytes back;
-only that child ever imports those libraries.
+only that child ever imports those libraries. ``prestart`` (at a worker's warm-up) starts it
+and has it import them at once, in the background, so the first report does not wait seconds
+for the imports.
 """
 
 from __future__ import annotations
@@ -38,6 +40,11 @@ def _executor() -> ProcessPoolExecutor:
         return _pool
 
 
+def prestart() -> None:
+    """Start the report process now and let it import the analysis (the call returns at once)."""
+    _executor().submit(_import_analysis)
+
+
 def run(job: str, database_url: str, study_id: int, who: Inclusion, posthoc: str) -> Any:
     """``job`` (a function of this module) for one study, in the report process."""
     if job not in JOBS:
@@ -52,6 +59,11 @@ def _sessions(database_url: str) -> sessionmaker[Session]:
     from app.db.session import make_engine, session_factory
 
     return session_factory(make_engine(database_url, pool_size=1, max_overflow=1))
+
+
+def _import_analysis() -> None:
+    import app.analysis.pipeline  # noqa: F401
+    import app.analysis.report  # noqa: F401
 
 
 def _in_child(job: str, database_url: str, study_id: int, who: Inclusion,
