@@ -1,8 +1,8 @@
 """What an operator watches: ``/metrics`` (Prometheus text format, admin token) and JSON logs.
 
 Metrics come from ``prometheus_client``: requests by method, route template and status, and
-their latency (never by path: a path holds a participant's token), database errors, and the
-participants active in the last ten minutes (read from the database at each scrape). With
+their latency (never by path: a path holds a participant's token), retraining time, database
+errors, and the participants active in the last ten minutes (read at each scrape). With
 several server processes each writes its samples to ``PROMETHEUS_MULTIPROC_DIR`` (``serve``
 sets a fresh folder) and a scrape of any of them sums them all.
 
@@ -19,6 +19,7 @@ import os
 import re
 import time
 import uuid
+from collections.abc import Sequence
 from contextvars import ContextVar
 from datetime import UTC, datetime, timedelta
 from typing import Any
@@ -39,6 +40,7 @@ from sqlalchemy.exc import DBAPIError
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app.db.models import Participant
+from app.study.records import IterationRecord
 
 REQUEST_ID_HEADER = "X-Request-ID"
 _REQUEST_ID = re.compile(r"[A-Za-z0-9._-]{1,64}")
@@ -52,8 +54,17 @@ REQUESTS = Counter("afs_requests_total", "HTTP requests answered",
 LATENCY = Histogram("afs_request_seconds", "Time from a request's arrival to its response's "
                     "headers", ["method", "route"],
                     buckets=(0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30))
+RETRAIN = Histogram("afs_retrain_seconds", "Answers that end a learning round (the learner "
+                    "observes, retrains and proposes the next round inside the request)",
+                    buckets=(0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30))
 DATABASE_ERRORS = Counter("afs_database_errors_total",
                           "Requests answered 503 because the database could not be reached")
+
+
+def observe_answer(records: Sequence[object], seconds: float) -> None:
+    """Count an answer's time as retraining time when it ended a learning round."""
+    if any(isinstance(r, IterationRecord) for r in records):
+        RETRAIN.observe(seconds)
 
 
 class RequestMiddleware:
@@ -119,7 +130,7 @@ def metrics_text(app: FastAPI) -> bytes:
 
         multiprocess.MultiProcessCollector(registry)
     else:
-        for collector in (REQUESTS, LATENCY, DATABASE_ERRORS):
+        for collector in (REQUESTS, LATENCY, RETRAIN, DATABASE_ERRORS):
             registry.register(collector)
     registry.register(ActiveParticipants(app))
     return generate_latest(registry)

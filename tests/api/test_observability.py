@@ -10,7 +10,7 @@ from fastapi.testclient import TestClient
 
 from app.api.main import create_app
 from app.api.observability import JsonFormatter, request_id
-from tests.api.conftest import ADMIN, AUTH, new_participant
+from tests.api.conftest import ADMIN, AUTH, make_bot, new_participant, run_to_end
 from tests.server import free_port
 
 
@@ -35,6 +35,15 @@ def test_metrics_count_requests_by_route_template(client):
     assert _sample(text, "afs_request_seconds_count", method="GET", route=route) >= 3
     assert participant["token"] not in text
     assert _sample(text, "afs_active_participants") >= 0
+
+
+def test_retraining_time_is_observed_for_the_answers_that_end_a_round(client):
+    participant = new_participant(client, "vase_pilot")
+    before = _sample(client.get("/metrics", headers=AUTH).text, "afs_retrain_seconds_count")
+    answered = run_to_end(client, participant["token"], make_bot("vase_pilot", seed=3))
+    after = _sample(client.get("/metrics", headers=AUTH).text, "afs_retrain_seconds_count")
+    queries = sum(a["step"]["kind"] == "query" for a in answered)
+    assert 1 <= after - before < queries  # some answers end a round, not every one
 
 
 def test_a_request_id_is_kept_or_made_and_sent_back(client):

@@ -7,11 +7,12 @@ the step machine against the current step's model; the documentation lists every
 
 from __future__ import annotations
 
+import time
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Body, Path
 
-from app.api import service
+from app.api import observability, service
 from app.api.deps import RuntimeDep, SessionDep
 from app.api.errors import responses
 from app.study.answers import ANSWER_MODELS
@@ -46,4 +47,7 @@ def post_step(token: Token, step_id: StepId, db: SessionDep, runtime: RuntimeDep
     to another step is a 409 with ``current_step_id``; a bad answer is a 422 naming each field
     and changes nothing.
     """
-    return service.post_step(db, runtime, token, step_id, body).step
+    start = time.perf_counter()
+    outcome = service.post_step(db, runtime, token, step_id, body)
+    observability.observe_answer(outcome.records, time.perf_counter() - start)
+    return outcome.step
