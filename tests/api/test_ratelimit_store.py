@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from app.api.ratelimit import RateLimit
 from app.api.ratelimit_store import DatabaseRateLimit, RedisRateLimit, shared_limits
-from app.db.session import make_engine
+from app.db.engine import make_engine
 
 
 def _admitted(limits: list[RateLimit], hits: int, key: object = "k") -> list[bool]:

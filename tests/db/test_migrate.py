@@ -8,8 +8,8 @@ import threading
 from sqlalchemy import inspect, text
 
 from app.cli import main
+from app.db.engine import make_engine
 from app.db.migrate import MIGRATION_LOCK_KEY, one_host_at_a_time
-from app.db.session import make_engine
 
 _WAITING = text("SELECT count(*) FROM pg_locks WHERE locktype = 'advisory' AND NOT granted "
                 "AND objid = :low")
