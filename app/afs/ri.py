@@ -36,7 +36,7 @@ from app.afs.rationality import (
     grouped_log_choice_probs,
     log_choice_probs,
 )
-from app.afs.selection import FormatContext, _argmax_format
+from app.afs.selection import FormatContext, _argmax_format, mean_cost
 
 __all__ = ["ESTIMATES", "RIFormatSelector", "fit_rationality", "labels_of_penalty"]
 
@@ -85,6 +85,11 @@ class RIFormatSelector:
         self.random_state = random_state
         self.estimate = estimate
         self.ties = ties
+
+    def expected_cost(self, cost: Mapping[str, float],
+                      psi: Mapping[str, float] | None = None) -> float:
+        """RI picks the format by information gain, so a round costs C(f) on average."""
+        return mean_cost(cost)
 
     def setup(self, mdp: TabularMDP, preferences: PreferenceModel) -> None:
         rows, self.row_of_ = mdp.feature_rows("paper")

@@ -219,13 +219,26 @@ class FormatSelector(Protocol):
                state: Mapping[str, Any]) -> None: ...
     def select(self, ctx: FormatContext) -> tuple[str, dict[str, float]]: ...
     def update(self, queries: Sequence[Any], answers: Sequence[Any], mdp: TabularMDP) -> None: ...
+    def expected_cost(self, cost: Mapping[str, float],
+                      psi: Mapping[str, float] | None = None) -> float: ...
     def params(self) -> dict[str, Any]: ...
     def get_state(self) -> dict[str, Any]: ...
     def set_state(self, state: Mapping[str, Any]) -> None: ...
 
 
+def mean_cost(cost: Mapping[str, float]) -> float:
+    """C(f) averaged over the formats: what a round costs when the format varies."""
+    return sum(cost.values()) / len(cost)
+
+
 class _StatelessFormatSelector:
     """Shared no-op persistence for selectors whose choice depends only on the context."""
+
+    def expected_cost(self, cost: Mapping[str, float],
+                      psi: Mapping[str, float] | None = None) -> float:
+        """What a round is expected to cost (Alg. 2 l.13's C(f) of the format it will ask in),
+        given C and, once known, psi: an adaptive selector spreads over the formats."""
+        return mean_cost(cost)
 
     def setup(self, mdp: TabularMDP, preferences: PreferenceModel) -> None:
         """Nothing to prepare."""
@@ -337,6 +350,9 @@ class FixedFormatSelector(_StatelessFormatSelector):
     def select(self, ctx: FormatContext) -> tuple[str, dict[str, float]]:
         return self.format, {f: float(f == self.format) for f in ctx.preferences.formats}
 
+    def expected_cost(self, cost, psi=None):
+        return cost[self.format] if self.format in cost else mean_cost(cost)
+
     def params(self) -> dict[str, Any]:
         return {"format": self.format}
 
@@ -351,6 +367,9 @@ class CheapestFormatSelector(_StatelessFormatSelector):
         utilities = {f: -prefs.cost[f] + 1e-6 * prefs.psi[f] for f in prefs.formats}
         return _argmax_format(utilities, ctx.rng), utilities
 
+    def expected_cost(self, cost, psi=None):
+        return min(cost.values())
+
 
 class MostProbableFormatSelector(_StatelessFormatSelector):
     """Most-probable baseline: the format of highest psi(f) (ties: lower cost)."""
@@ -361,3 +380,9 @@ class MostProbableFormatSelector(_StatelessFormatSelector):
         prefs = ctx.preferences
         utilities = {f: prefs.psi[f] - 1e-6 * prefs.cost[f] for f in prefs.formats}
         return _argmax_format(utilities, ctx.rng), utilities
+
+    def expected_cost(self, cost, psi=None):
+        """The cost of the most probable format, once psi is known (before: the mean)."""
+        if not psi:
+            return mean_cost(cost)
+        return cost[max(psi, key=lambda f: (psi[f], -cost[f]))]

@@ -96,20 +96,27 @@ def make_selectors(name: str, options: StrategyOptions = StrategyOptions(),
     """The (state selector, format selector) pair of strategy ``name`` for the run ``seed``."""
     if name not in STRATEGY_NAMES:
         raise ValueError(f"unknown strategy {name!r}; expected one of {list(STRATEGY_NAMES)}")
-    clusters = ClusterStateSelector(options.n_clusters, options.clustering,
-                                    random_state=derived_seed(seed, "clustering"))
-    afs = AFSFormatSelector(options.utility, options.ucb_epsilon, options.value_floor)
-    ri = RIFormatSelector(options.betas, n_hypotheses=options.ri_hypotheses,
-                          random_state=derived_seed(seed, "hypotheses"),
-                          estimate=options.ri_estimate, ties=options.ranking_ties)
-    return {
-        "afs": (clusters, afs),
-        "afs_random_states": (RandomStateSelector(), afs),
-        "afs_fixed_dam": (clusters, FixedFormatSelector(options.fixed_format)),
-        "cost_sensitive": (clusters, CheapestFormatSelector()),
-        "most_probable": (clusters, MostProbableFormatSelector()),
-        "ri": (RandomStateSelector(), ri),
-    }[name]
+    states = (RandomStateSelector() if name in ("afs_random_states", "ri") else
+              ClusterStateSelector(options.n_clusters, options.clustering,
+                                   random_state=derived_seed(seed, "clustering")))
+    return states, format_selector(name, options, seed)
+
+
+def format_selector(name: str, options: StrategyOptions = StrategyOptions(),
+                    seed: int = 0) -> FormatSelector:
+    """The format selector of strategy ``name`` for the run ``seed`` (its
+    ``expected_cost`` says what a round of the strategy costs)."""
+    if name not in STRATEGY_NAMES:
+        raise ValueError(f"unknown strategy {name!r}; expected one of {list(STRATEGY_NAMES)}")
+    if name == "ri":
+        return RIFormatSelector(options.betas, n_hypotheses=options.ri_hypotheses,
+                                random_state=derived_seed(seed, "hypotheses"),
+                                estimate=options.ri_estimate, ties=options.ranking_ties)
+    if name in ("afs", "afs_random_states"):
+        return AFSFormatSelector(options.utility, options.ucb_epsilon, options.value_floor)
+    return {"afs_fixed_dam": lambda: FixedFormatSelector(options.fixed_format),
+            "cost_sensitive": CheapestFormatSelector,
+            "most_probable": MostProbableFormatSelector}[name]()
 
 
 def make_learner(name: str, mdp: TabularMDP, preferences: PreferenceModel,

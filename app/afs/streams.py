@@ -61,3 +61,43 @@ def derived_seed(seed: int, name: str) -> int:
     It is the first draw of the component's stream, so it differs between components and runs.
     """
     return int(stream(seed, name).integers(_SEED_BOUND))
+
+
+# -- a participant's session ------------------------------------------------------------------
+# A participant of a study is a run too: the study's seed and the joining rank give their seed,
+# and each random part of their session draws from a stream of its own. These are derived as
+# the study server first derived them, so the sessions and results stored since keep meaning
+# the same (a new component adds a function here, never a derivation of its own elsewhere).
+
+#: The last entropy word of the stream that resolves a participant's "about the same" answers.
+_SESSION_TIES = 7
+
+
+def participant_seed(study_seed: int, rank: int) -> int:
+    """The seed of the study's ``rank``-th participant (0-based, in the order they joined)."""
+    return int(np.random.SeedSequence([int(study_seed), int(rank)]).generate_state(1)[0])
+
+
+def practice_stream(seed: int) -> np.random.Generator:
+    """The participant's practice queries (``SeedSequence(seed).spawn(1)[0]``)."""
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(0,)))
+
+
+def condition_seed(seed: int, position: int) -> int:
+    """The run seed of the learner of the condition at ``position`` of the participant's order."""
+    return int(np.random.SeedSequence([int(seed), int(position)]).generate_state(1)[0])
+
+
+def tie_stream(seed: int, step_id: int) -> np.random.Generator:
+    """Resolves a tie the participant answered at step ``step_id`` (the paper's random rule)."""
+    return np.random.default_rng(np.random.SeedSequence([int(seed), int(step_id), _SESSION_TIES]))
+
+
+def result_stream(seed: int) -> np.random.Generator:
+    """A fresh generator for a condition's outcome: its evaluation, and the run shown."""
+    return np.random.default_rng(int(seed))
+
+
+def bot_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """The simulated participant's two generators: its human's answers, its own choices."""
+    return np.random.default_rng(int(seed)), np.random.default_rng(int(seed) + 1)

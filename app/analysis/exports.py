@@ -61,9 +61,6 @@ from app.study.protocol import Protocol, protocol_from_dict
 
 EXPORT_NAMES = ("participants", "questionnaires", "scores", "wide", "responses", "steps",
                 "iterations", "preference_models", "condition_results", "codebook")
-#: The tables that are one database table each (kept for callers of the first version).
-EXPORT_TABLES = ("questionnaires", "responses", "preference_models", "steps", "iterations",
-                 "condition_results")
 
 
 class StudyExport:

@@ -13,10 +13,10 @@ from collections.abc import Callable
 from datetime import timedelta
 from typing import Any
 
-import numpy as np
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
+from app.afs.streams import participant_seed
 from app.analysis.exports import seconds_between
 from app.api import protocol_service
 from app.api.runtime import Runtime, iso, now
@@ -77,7 +77,7 @@ def add_participants(session: Session, runtime: Runtime, study: Study, count: in
         counts[index] += 1
         token = secrets.token_urlsafe(32)
         # Per-participant seeds come from the study seed and the joining rank (reproducible).
-        seed = int(np.random.SeedSequence([study.seed, study.n_created]).generate_state(1)[0])
+        seed = participant_seed(study.seed, study.n_created)
         state = new_session(ctx, list(orders[index]), seed, now().isoformat())
         created.append(crud.add_participant(session, study=study, token=token,
                                             order_index=index,

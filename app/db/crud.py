@@ -1,4 +1,10 @@
-"""The functions that read and write the study database. Only these commit."""
+"""The functions that read and write the study database.
+
+Each write function commits what it wrote, with two exceptions that a use case of
+``app.api.service`` completes: ``add_participant`` (``service.add_participants`` commits a whole
+batch of new participants at once, under the study's lock) and the row locks of ``lock_study`` /
+``lock_participant`` (a use case that ends up writing nothing rolls back to release them).
+"""
 
 from __future__ import annotations
 

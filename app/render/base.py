@@ -105,8 +105,7 @@ class Step(NamedTuple):
 
 
 #: What a cached file can show: a move, a state, the last frame of a move, a cell up close.
-#: ("rollout" only names the previous interface's rollout clips, which are never made.)
-REQUEST_KINDS = ("move", "still", "end", "closeup", "rollout")
+REQUEST_KINDS = ("move", "still", "end", "closeup")
 
 
 @dataclass(frozen=True)
@@ -131,12 +130,6 @@ class ClipRequest:
     values: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
-        if not isinstance(self.kind, str):  # the previous interface: ClipRequest(steps)
-            steps = tuple(Step(*map(int, s)) for s in self.kind)
-            if not steps:
-                raise ValueError("a clip needs at least one step")
-            object.__setattr__(self, "kind", "move" if len(steps) == 1 else "rollout")
-            object.__setattr__(self, "values", tuple(v for s in steps for v in s))
         if self.kind not in REQUEST_KINDS:
             raise ValueError(f"unknown clip kind {self.kind!r}")
         object.__setattr__(self, "values", tuple(int(v) for v in self.values))
@@ -147,21 +140,6 @@ class ClipRequest:
         if self.kind not in ("move", "end"):
             raise ValueError(f"a {self.kind} request has no step")
         return Step(*self.values)
-
-    @property
-    def steps(self) -> tuple[Step, ...]:
-        """The steps of a move (one) or of a previous-interface rollout."""
-        if self.kind not in ("move", "end", "rollout"):
-            raise ValueError(f"a {self.kind} request has no steps")
-        v = self.values
-        return tuple(Step(*v[i:i + 3]) for i in range(0, len(v), 3))
-
-    @classmethod
-    def rollout(cls, steps: Sequence[Step | tuple[int, int, int]]) -> ClipRequest:
-        """The previous interface's rollout clip: such clips are no longer made (a page plays
-        a rollout as its steps' move clips, :meth:`app.render.ClipIndex.rollout`), so the
-        cache never has one."""
-        return cls(tuple(Step(*s) for s in steps))
 
     @property
     def animated(self) -> bool:
@@ -198,8 +176,6 @@ class ClipRequest:
 
     def label(self, mdp: TabularMDP) -> str:
         """A short readable part of the file name, e.g. ``m22-down-30``."""
-        if self.kind == "rollout":
-            return f"r{len(self.values) // 3}"
         if self.kind in ("move", "end"):
             s, a, n = self.values
             return f"{self.kind[0]}{s}-{mdp.action_names[a]}-{n}"

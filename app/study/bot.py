@@ -18,6 +18,7 @@ from app.afs.domains.base import TabularMDP
 from app.afs.formats import Query
 from app.afs.human import SimulatedHuman
 from app.afs.preferences import PreferenceModel
+from app.afs.streams import bot_streams
 from app.study.protocol import Protocol
 from app.study.stages import STAGE_OF_STEP, Step
 from app.study.steps import ItemView, QueryView
@@ -43,9 +44,9 @@ class ParticipantBot:
         mdp = protocol.domain.load()
         formats = tuple(protocol.formats)
         prefs = PreferenceModel(formats, dict.fromkeys(formats, 1.0), dict.fromkeys(formats, 1.0))
-        human = SimulatedHuman(mdp, prefs, np.random.default_rng(seed),
-                               ties=protocol.queries.about_the_same)
-        return cls(mdp, human, np.random.default_rng(seed + 1), skip_rate=skip_rate)
+        human_rng, rng = bot_streams(seed)
+        human = SimulatedHuman(mdp, prefs, human_rng, ties=protocol.queries.about_the_same)
+        return cls(mdp, human, rng, skip_rate=skip_rate)
 
     def answer(self, step: dict[str, Any]) -> dict[str, Any]:
         """The body to post for ``step`` (the JSON of ``GET .../step``)."""

@@ -40,6 +40,7 @@ import numpy as np
 from app.afs.domains.base import TabularMDP
 from app.afs.formats import Query, get_format
 from app.afs.planning import primary_plan
+from app.afs.streams import practice_stream
 from app.study.bodies import CLIENT_TIMING, ClientTiming, validate
 from app.study.context import SessionContext
 from app.study.errors import InvalidError, StaleStepError
@@ -69,7 +70,7 @@ class Outcome:
 def new_session(ctx: SessionContext, order: list[str], seed: int, now: str) -> dict[str, Any]:
     """The state of a participant who has not answered anything yet."""
     protocol, mdp = ctx.protocol, ctx.mdp
-    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0])
+    rng = practice_stream(seed)
     practice = {fmt: [q.to_dict() for q in _practice_queries(mdp, fmt,
                                                               protocol.training.practice_queries,
                                                               rng)]

@@ -14,6 +14,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from app.afs.strategies import format_selector
 from app.study.context import SessionContext
 from app.study.protocol import ConditionSpec
 from app.study.stages.learning import saved_learner
@@ -63,15 +64,11 @@ def _costs(ctx: SessionContext, state: Mapping[str, Any]) -> dict[str, float]:
 
 def _round_cost(condition: ConditionSpec, costs: Mapping[str, float],
                 state: Mapping[str, Any]) -> float:
-    """What a round of this condition's strategy is expected to cost."""
-    if condition.strategy == "afs_fixed_dam":
-        return costs.get(condition.fixed_format, PRIOR_COST)
-    if condition.strategy == "cost_sensitive":
-        return min(costs.values())
-    if condition.strategy == "most_probable" and state.get("preferences"):
-        psi = state["preferences"]["psi"]
-        return costs[max(psi, key=lambda f: (psi[f], -costs[f]))]
-    return sum(costs.values()) / len(costs)  # adaptive strategies spread over the formats
+    """What a round of this condition's strategy is expected to cost (its format selector
+    says: the fixed format's C, the cheapest, the most probable's, or the mean)."""
+    psi = state["preferences"]["psi"] if state.get("preferences") else None
+    selector = format_selector(condition.strategy, condition.strategy_options())
+    return selector.expected_cost(costs, psi)
 
 
 def _queries_per_round(ctx: SessionContext, condition: ConditionSpec) -> int:

@@ -109,23 +109,6 @@ def load_map(name: str, instance: str) -> list[str]:
     return parse_map(path.read_text(encoding="utf-8"))
 
 
-def load_grid_domain(name: str, instance: str = "train") -> TabularMDP:
-    """Build a grid domain from its shipped map.
-
-    Parameters
-    ----------
-    name : str
-        One of :data:`GRID_DOMAINS`.
-    instance : str, default "train"
-        One of :data:`GRID_INSTANCES`.
-
-    Returns
-    -------
-    TabularMDP
-    """
-    return build_grid_domain(name, load_map(name, instance), instance=instance)
-
-
 def build_grid_domain(
     name: str, rows: str | Sequence[str], instance: str = "custom"
 ) -> TabularMDP:

@@ -12,12 +12,11 @@ import threading
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
-
 from app.afs.learner import SavedLearner
 from app.afs.planning import evaluate_policy
 from app.afs.preferences import PreferenceModel
 from app.afs.strategies import make_learner, restore_learner
+from app.afs.streams import condition_seed, result_stream
 from app.study.records import ConditionResultRecord, IterationRecord
 from app.study.stages.base import Turn
 from app.study.stages.query import (
@@ -32,10 +31,9 @@ from app.study.stages.query import (
 from app.study.stages.rollout import rollout_of
 
 
-def condition_seed(state, stage) -> int:
+def learner_seed(state, stage) -> int:
     """The learner's seed: from the participant's seed and the condition's place in the order."""
-    return int(np.random.SeedSequence([state["seed"], stage.context["position"]])
-               .generate_state(1)[0])
+    return condition_seed(state["seed"], stage.context["position"])
 
 
 _last_read = threading.local()
@@ -70,7 +68,7 @@ class LearningStage(QueryStage):
         prefs = PreferenceModel.from_dict(state["preferences"])
         learner = make_learner(
             condition.strategy, ctx.mdp, prefs,
-            condition.learner_config(condition_seed(state, stage), queries.tie_labels),
+            condition.learner_config(learner_seed(state, stage), queries.tie_labels),
             condition.strategy_options(state["betas"], queries.about_the_same), ctx.model_cache)
         learner.propose()
         state["learners"][stage.condition] = learner.to_state()
@@ -121,11 +119,11 @@ def _iteration_record(entry: dict[str, Any], stage) -> IterationRecord:
 def _condition_result(ctx, learner, stage, seed: int) -> dict[str, Any]:
     """The learned policy on the true NSE penalty and one run of it (kept in the state)."""
     policy = learner.policy()  # planned once on theta1 R_T + theta2 R_hat_N, and cached
-    evaluation = evaluate_policy(ctx.mdp, policy, np.random.default_rng(seed), n_episodes=100)
+    evaluation = evaluate_policy(ctx.mdp, policy, result_stream(seed), n_episodes=100)
     return {"strategy": learner.strategy, **evaluation.to_dict(),
             "budget_used": learner.budget_used, "iterations": len(learner.history),
             "queries": sum(len(r["states"]) for r in learner.history),
-            "rollout": rollout_of(ctx, policy, np.random.default_rng(seed)).model_dump()}
+            "rollout": rollout_of(ctx, policy, result_stream(seed)).model_dump()}
 
 
 _RESULT_COLUMNS = ("strategy", "mean_penalty", "mean_mild", "mean_severe", "mean_cost",

@@ -11,10 +11,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
-import numpy as np
-
 from app.afs.domains.base import TabularMDP
 from app.afs.formats import Answer, AnswerError, Query, get_format, resolve_tie
+from app.afs.streams import tie_stream
 from app.study.bodies import FORMAT_BODIES, FormatBody, Skip
 from app.study.context import ClipLink, SessionContext
 from app.study.errors import InvalidError
@@ -26,9 +25,6 @@ from app.study.wording import QUESTIONS, TITLES
 
 if TYPE_CHECKING:
     from app.study.bot import ParticipantBot
-
-#: The spawn key of the generator that resolves a participant's ties (the paper's rule).
-TIE_STREAM = 7
 
 
 class QueryStep(StepBase):
@@ -106,9 +102,8 @@ def parse_answer(ctx: SessionContext, query: Query, body: FormatBody | Skip,
         answer = fmt.parse_answer(query, body.to_answer(query, ctx.mdp), ctx.mdp)
     except AnswerError as exc:
         raise InvalidError.at(exc.field, exc.message) from None
-    rng = np.random.default_rng(np.random.SeedSequence([state["seed"], state["step_id"],
-                                                        TIE_STREAM]))
-    return resolve_tie(query, answer, ctx.protocol.queries.tie_labels, rng)
+    return resolve_tie(query, answer, ctx.protocol.queries.tie_labels,
+                       tie_stream(state["seed"], state["step_id"]))
 
 
 def response_record(ctx: SessionContext, query: Query, answer: Answer | None, stage: Stage,
