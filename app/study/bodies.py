@@ -60,17 +60,13 @@ class ClientTiming(BaseModel):
     client_shown_ms: ClientClock | None = None
     client_answered_ms: ClientClock | None = None
 
-    def time_on_step_ms(self) -> float | None:
-        """The client's own time on the step."""
-        return None if self.client_time_ms is None else float(self.client_time_ms)
-
-    def shown_at(self) -> str | None:
-        """When the page showed the step, by the client's clock, as ISO 8601 UTC."""
-        return _iso(self.client_shown_ms)
-
-    def answered_at(self) -> str | None:
-        """When the participant answered, by the client's clock, as ISO 8601 UTC."""
-        return _iso(self.client_answered_ms)
+    def clocks(self) -> dict[str, float | str | None]:
+        """What the step's record keeps of the client's clocks: its time on the step, and
+        when the page showed the step and when it was answered (ISO 8601 UTC)."""
+        return {"client_time_ms": None if self.client_time_ms is None
+                else float(self.client_time_ms),
+                "client_shown_at": _iso(self.client_shown_ms),
+                "client_answered_at": _iso(self.client_answered_ms)}
 
 
 def _iso(epoch_ms: float | None) -> str | None:

@@ -140,8 +140,7 @@ def answer_step(ctx: SessionContext, state: Mapping[str, Any], step_id: int, bod
         phase=stage.phase, condition=stage.condition,
         order_position=stage.context.get("position"), step_id=step_id,
         kind=handler.step_kind, served_at=new["served_at"], answered_at=now,
-        client_time_ms=answer.time_on_step_ms(), client_shown_at=answer.shown_at(),
-        client_answered_at=answer.answered_at()), *turn.records]
+        **answer.clocks()), *turn.records]
     if turn.advance:
         new["stage"] += 1
         records += _enter_stage(ctx, new)

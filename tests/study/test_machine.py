@@ -111,3 +111,21 @@ def test_a_skipped_query_stores_no_answer_and_no_labels(ctx):
     fmt = walker.ctx.outline(walker.state["order"])[walker.state["stage"] - 1].format
     assert walker.state["practice_answers"][fmt] == [None]
     assert current_step(ctx, walker.state).kind == "feedback"
+
+
+def test_a_learning_answer_reads_the_saved_learner_once(ctx, monkeypatch):
+    from app.afs.config import SavedLearner
+
+    walker = Walker(ctx)
+    walker.until("learning")
+    left = len(walker.state["learners"][walker.stage().condition]["pending"]["queries"])
+    assert left > 1  # the first answer of a round does not end it
+    body, step_id = walker.body(), walker.step().step_id
+    reads = []
+    original = SavedLearner.from_state.__func__
+    monkeypatch.setattr(SavedLearner, "from_state",
+                        classmethod(lambda cls, saved: reads.append(1) or original(cls, saved)))
+    state = reloaded(walker.state)  # the request loads the state from the database
+    outcome = answer_step(ctx, state, step_id, body, NOW)  # validates, records, next step
+    assert outcome.step.kind == "query" and not outcome.duplicate
+    assert len(reads) == 1

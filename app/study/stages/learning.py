@@ -23,7 +23,6 @@ from app.study.stages.query import (
     QueryStage,
     QueryStep,
     parse_answer,
-    query_body_model,
     query_view,
     response_record,
     stored_answer,
@@ -80,8 +79,8 @@ class LearningStage(QueryStage):
         return QueryStep(**common, query=query_view(ctx, query, skippable=True,
                                                     iteration=batch.iteration))
 
-    def body_model(self, ctx, state, stage, body):
-        return query_body_model(pending_query(state, stage)[1], body, skippable=True)
+    def query_of(self, ctx, state, stage):
+        return pending_query(state, stage)[1]
 
     def answer(self, ctx, state, stage, body):
         saved = state["learners"][stage.condition]

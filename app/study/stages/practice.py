@@ -12,7 +12,6 @@ from app.study.stages.query import (
     QueryStage,
     QueryStep,
     parse_answer,
-    query_body_model,
     query_view,
     response_record,
 )
@@ -26,13 +25,14 @@ class PracticeStage(QueryStage):
     name = "practice"
 
     def view(self, ctx, state, stage, common):
-        skippable = ctx.protocol.training.skippable
         return QueryStep(**common, query=query_view(ctx, practice_query(state, stage),
-                                                    skippable))
+                                                    self.skippable(ctx)))
 
-    def body_model(self, ctx, state, stage, body):
-        return query_body_model(practice_query(state, stage), body,
-                                ctx.protocol.training.skippable)
+    def query_of(self, ctx, state, stage):
+        return practice_query(state, stage)
+
+    def skippable(self, ctx):
+        return ctx.protocol.training.skippable
 
     def answer(self, ctx, state, stage, body):
         query = practice_query(state, stage)

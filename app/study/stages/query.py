@@ -1,7 +1,7 @@
 """What practice and learning queries share: the query's view, and its answer parsed once.
 
 The step machine validates the body once against its format's model (``app.study.bodies``,
-named by :func:`query_body_model`); the model turns itself into the engine's typed ``Answer``
+named by ``QueryStage.body_model``); the model turns itself into the engine's typed ``Answer``
 (action indices, labels; an action must be one of the query's options), and a tie is resolved
 here. That one object gives the labels, the stored answer and the record.
 """
@@ -34,10 +34,27 @@ class QueryStep(StepBase):
 
 
 class QueryStage(StageKind):
-    """A stage whose step is a query (practice, learning): a skip or its format's body."""
+    """A stage whose step is a query (practice, learning): a skip or its format's body.
+
+    A subclass says which query the participant is on (``query_of``) and whether it may be
+    skipped (``skippable``)."""
 
     step_model = QueryStep
     answer_models = (Skip, *FORMAT_BODIES.values())
+
+    def query_of(self, ctx: SessionContext, state: Mapping[str, Any], stage: Stage) -> Query:
+        raise NotImplementedError
+
+    def skippable(self, ctx: SessionContext) -> bool:
+        return True
+
+    def body_model(self, ctx, state, stage, body):
+        """A skip (where allowed) or the body of the query's format."""
+        if "skip" in body:
+            if not self.skippable(ctx):
+                raise InvalidError.at("skip", "this query cannot be skipped")
+            return Skip
+        return FORMAT_BODIES[self.query_of(ctx, state, stage).format]
 
     def bot_answer(self, step: QueryStep, bot: ParticipantBot) -> dict[str, Any]:
         return bot.answer_query(step.query)
@@ -73,16 +90,6 @@ def query_view(ctx: SessionContext, query: Query, skippable: bool,
 
 def _url(link: ClipLink | None) -> str | None:
     return link.url if link else None
-
-
-def query_body_model(query: Query, body: Mapping[str, Any], skippable: bool
-                     ) -> type[FormatBody] | type[Skip]:
-    """The model of an answer to ``query``: a skip (where allowed) or its format's body."""
-    if "skip" in body:
-        if not skippable:
-            raise InvalidError.at("skip", "this query cannot be skipped")
-        return Skip
-    return FORMAT_BODIES[query.format]
 
 
 def parse_answer(ctx: SessionContext, query: Query, body: FormatBody | Skip,
