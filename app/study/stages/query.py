@@ -1,7 +1,7 @@
 """What practice and learning queries share: the query's view, and its answer parsed once.
 
 The step machine validates the body once against its format's model (``app.study.bodies``,
-named by :func:`query_body_model`); the model turns itself into the engine's typed ``Answer``
+named by ``QueryStage.body_model``); the model turns itself into the engine's typed ``Answer``
 (action indices, labels; an action must be one of the query's options), and a tie is resolved
 here. That one object gives the labels, the stored answer and the record.
 """
@@ -11,10 +11,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
-import numpy as np
-
 from app.afs.domains.base import TabularMDP
 from app.afs.formats import Answer, AnswerError, Query, get_format, resolve_tie
+from app.afs.streams import tie_stream
 from app.study.bodies import FORMAT_BODIES, FormatBody, Skip
 from app.study.context import ClipLink, SessionContext
 from app.study.errors import InvalidError
@@ -27,9 +26,6 @@ from app.study.wording import QUESTIONS, TITLES
 if TYPE_CHECKING:
     from app.study.bot import ParticipantBot
 
-#: The spawn key of the generator that resolves a participant's ties (the paper's rule).
-TIE_STREAM = 7
-
 
 class QueryStep(StepBase):
     kind: Literal["query"] = "query"
@@ -38,10 +34,27 @@ class QueryStep(StepBase):
 
 
 class QueryStage(StageKind):
-    """A stage whose step is a query (practice, learning): a skip or its format's body."""
+    """A stage whose step is a query (practice, learning): a skip or its format's body.
+
+    A subclass says which query the participant is on (``query_of``) and whether it may be
+    skipped (``skippable``)."""
 
     step_model = QueryStep
     answer_models = (Skip, *FORMAT_BODIES.values())
+
+    def query_of(self, ctx: SessionContext, state: Mapping[str, Any], stage: Stage) -> Query:
+        raise NotImplementedError
+
+    def skippable(self, ctx: SessionContext) -> bool:
+        return True
+
+    def body_model(self, ctx, state, stage, body):
+        """A skip (where allowed) or the body of the query's format."""
+        if "skip" in body:
+            if not self.skippable(ctx):
+                raise InvalidError.at("skip", "this query cannot be skipped")
+            return Skip
+        return FORMAT_BODIES[self.query_of(ctx, state, stage).format]
 
     def bot_answer(self, step: QueryStep, bot: ParticipantBot) -> dict[str, Any]:
         return bot.answer_query(step.query)
@@ -79,16 +92,6 @@ def _url(link: ClipLink | None) -> str | None:
     return link.url if link else None
 
 
-def query_body_model(query: Query, body: Mapping[str, Any], skippable: bool
-                     ) -> type[FormatBody] | type[Skip]:
-    """The model of an answer to ``query``: a skip (where allowed) or its format's body."""
-    if "skip" in body:
-        if not skippable:
-            raise InvalidError.at("skip", "this query cannot be skipped")
-        return Skip
-    return FORMAT_BODIES[query.format]
-
-
 def parse_answer(ctx: SessionContext, query: Query, body: FormatBody | Skip,
                  state: Mapping[str, Any]) -> Answer | None:
     """The validated body as a typed answer, or None for a skip; ``InvalidError`` otherwise.
@@ -106,9 +109,8 @@ def parse_answer(ctx: SessionContext, query: Query, body: FormatBody | Skip,
         answer = fmt.parse_answer(query, body.to_answer(query, ctx.mdp), ctx.mdp)
     except AnswerError as exc:
         raise InvalidError.at(exc.field, exc.message) from None
-    rng = np.random.default_rng(np.random.SeedSequence([state["seed"], state["step_id"],
-                                                        TIE_STREAM]))
-    return resolve_tie(query, answer, ctx.protocol.queries.tie_labels, rng)
+    return resolve_tie(query, answer, ctx.protocol.queries.tie_labels,
+                       tie_stream(state["seed"], state["step_id"]))
 
 
 def response_record(ctx: SessionContext, query: Query, answer: Answer | None, stage: Stage,
