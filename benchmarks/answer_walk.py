@@ -16,7 +16,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from app.afs.config import SavedLearner
+from app.afs.learner_config import SavedLearner
 
 from app.api import service
 from app.api.routes import steps as step_routes

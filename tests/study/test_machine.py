@@ -114,7 +114,7 @@ def test_a_skipped_query_stores_no_answer_and_no_labels(ctx):
 
 
 def test_a_learning_answer_reads_the_saved_learner_once(ctx, monkeypatch):
-    from app.afs.config import SavedLearner
+    from app.afs.learner_config import SavedLearner
 
     walker = Walker(ctx)
     walker.until("learning")
