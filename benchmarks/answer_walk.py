@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import Any
 
 from app.afs.learner_config import SavedLearner
-
 from app.api import service
 from app.api.routes import steps as step_routes
 from app.api.runtime import Runtime
