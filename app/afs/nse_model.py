@@ -17,9 +17,11 @@ mean-squared error is selected" (Sec. "Formalizing NSE Model Learning").
   varies how far a tree may follow a row's labels (``max_depth`` None or 1; a leaf's least share
   of the examples, ``min_weight_fraction_leaf`` 0 or 0.05, the leaf size on weighted rows),
   the randomness (``bootstrap``, ``max_features`` all or sqrt) and the averaging
-  (``n_estimators`` 10 or 30): 32 settings, of which ``DEFAULT_N_ITER = 12`` are sampled per
-  fit (a ``ParameterSampler`` over lists draws without replacement). The lowest mean CV MSE
-  wins, the first sampled of equal scores, as ``RandomizedSearchCV`` ranks;
+  (``n_estimators`` 10 or 20): 32 settings, of which ``DEFAULT_N_ITER = 8`` are sampled per
+  fit (a ``ParameterSampler`` over lists draws without replacement; a fit's cost grows with
+  the trees it builds, and 8 candidates of up to 20 trees keep it near twice the previous
+  search's). The lowest mean CV MSE wins, the first sampled of equal scores, as
+  ``RandomizedSearchCV`` ranks;
   ``benchmarks/model_search.py`` prints how often each value wins and the training fit against
   the previous space. Class weights are not searched: scikit-learn 1.9 draws a class-weighted
   forest's bootstrap samples with class-weighted odds, and without bootstrap its per-example
@@ -54,10 +56,10 @@ DEFAULT_PARAM_DISTRIBUTIONS: dict[str, list[Any]] = {
     "max_features": [None, "sqrt"],
     "max_depth": [None, 1],
     "min_weight_fraction_leaf": [0.0, 0.05],
-    "n_estimators": [10, 30],
+    "n_estimators": [10, 20],
 }
 #: Candidates per search, sampled from the 32 settings of the default space.
-DEFAULT_N_ITER = 12
+DEFAULT_N_ITER = 8
 #: The previous space, fully grown trees only (every candidate tied on these data); kept to
 #: measure the search against it (``benchmarks/model_search.py``).
 PURE_TREES_SPACE: dict[str, list[Any]] = {

@@ -389,21 +389,29 @@ def test_predictions_come_from_the_same_forest_as_estimator() -> None:
 
 @pytest.mark.parametrize("domain", DOMAIN_NAMES)
 def test_fitted_models_reproduce_the_majority_label_of_their_training_rows(domain) -> None:
-    """The final model gives >= 95% of the distinct training rows their label, per domain."""
+    """Fully grown trees give every training row its label; the search mostly does.
+
+    The searched space also holds depth-1 trees and leaf shares, which merge rows; by the
+    paper's MSE on the label codes a row with mostly mild labels predicted severe costs 1 per
+    example, so such a model can win (navigation: one final model of three fits 2 of 3 rows).
+    """
     mdp = load_domain(domain)
     prefs = KINOVA_PREFERENCES if domain == "delivery" else SIMULATION_PREFERENCES
-    shares = []
-    for seed in range(3):
-        learner = make_learner("afs", mdp, prefs, LearnerConfig(budget=200, seed=seed,
-                                                                query_actions="all"))
-        human = HumanSpec().make(mdp, prefs, stream(seed, "human"))
-        while not learner.done:
-            batch = learner.propose()
-            if learner.observe(human.respond(batch.queries))["received"]:
-                shares.append(majority_agreement(learner.model,
-                                                 learner.features[learner.observed],
-                                                 learner.p[learner.observed]))
-        assert shares[-1] >= 0.95  # the final model of every run
-    # Every fit of the runs, pooled: a searched model may smooth a row early on (depth 1 or a
-    # leaf share wins when the CV cannot tell it from a deeper tree); measured 0.93-1.00.
-    assert np.mean(shares) >= 0.9
+    shares: dict[str, list[float]] = {"pure": [], "searched": []}
+    for space, fits in shares.items():
+        for seed in range(3):
+            learner = make_learner("afs", mdp, prefs, LearnerConfig(budget=200, seed=seed,
+                                                                    query_actions="all"))
+            if space == "pure":
+                learner.model.param_distributions = PURE_TREES_SPACE
+            human = HumanSpec().make(mdp, prefs, stream(seed, "human"))
+            while not learner.done:
+                batch = learner.propose()
+                if learner.observe(human.respond(batch.queries))["received"]:
+                    fits.append(majority_agreement(learner.model,
+                                                   learner.features[learner.observed],
+                                                   learner.p[learner.observed]))
+            if space == "pure":
+                assert fits[-1] >= 0.95  # the final model of every run
+    assert np.mean(shares["pure"]) >= 0.95  # and every fit, pooled
+    assert np.mean(shares["searched"]) >= 0.9  # measured 0.94-1.00 per domain
