@@ -25,7 +25,14 @@ from app.db import crud
 from app.db.models import Participant, Study
 from app.study.counterbalance import assign_order
 from app.study.errors import ConflictError, InvalidError, NotAllowedError, NotFoundError
-from app.study.machine import Outcome, answer_step, current_step, new_session
+from app.study.machine import (
+    Outcome,
+    answer_step,
+    current_step,
+    new_session,
+    seconds_left,
+    time_out,
+)
 from app.study.stages import Step
 from app.study.text import problem_in_text
 
@@ -212,10 +219,39 @@ def _can_answer(participant: Participant) -> None:
         raise NotAllowedError(message)
 
 
+#: The time left is shown on each step once it is this short (seconds).
+SHOW_TIME_LEFT_BELOW = 10 * 60
+
+
 def get_step(session: Session, runtime: Runtime, token: str) -> Step:
     participant = _participant(session, token)
     _can_answer(participant)
-    return current_step(runtime.participant_context(participant), participant.state)
+    ctx = runtime.participant_context(participant)
+    left = seconds_left(ctx, participant.state, now())
+    if left is not None and left <= 0:
+        session.rollback()
+        with runtime.participant_lock(token):
+            participant = _participant(session, token, lock=True)
+            _time_out(session, runtime, participant)
+    return _with_time_left(ctx, participant.state, current_step(ctx, participant.state))
+
+
+def _time_out(session: Session, runtime: Runtime, participant: Participant) -> bool:
+    """End a session past its time limit as timed out (committed); whether it did."""
+    stamp = now()
+    state = time_out(runtime.participant_context(participant), participant.state, stamp)
+    if state is None:
+        return False
+    crud.save_answer(session, participant=participant, state=state, records=[], now=stamp,
+                     ended="timed_out")
+    return True
+
+
+def _with_time_left(ctx: Any, state: Any, step: Step) -> Step:
+    left = seconds_left(ctx, state, now())
+    if left is None or left > SHOW_TIME_LEFT_BELOW:
+        return step
+    return step.model_copy(update={"time_left_seconds": max(0.0, round(left))})
 
 
 def post_step(session: Session, runtime: Runtime, token: str, step_id: int,
@@ -227,6 +263,8 @@ def post_step(session: Session, runtime: Runtime, token: str, step_id: int,
         participant = _participant(session, token, lock=True)
         _can_answer(participant)
         ctx = runtime.participant_context(participant)
+        if _time_out(session, runtime, participant):
+            return Outcome(participant.state, current_step(ctx, participant.state))
         stamp = now()
         outcome = answer_step(ctx, participant.state, step_id, body, stamp.isoformat(),
                               sent_at=lambda: now().isoformat())
@@ -235,5 +273,7 @@ def post_step(session: Session, runtime: Runtime, token: str, step_id: int,
             return outcome
         crud.save_answer(session, participant=participant, state=outcome.state,
                          records=outcome.records, now=stamp,
-                         completed=outcome.step.kind == "done")
+                         ended=outcome.state.get("outcome") if outcome.step.kind == "done"
+                         else None)
+        outcome.step = _with_time_left(ctx, outcome.state, outcome.step)
         return outcome

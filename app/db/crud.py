@@ -144,13 +144,14 @@ def get_participant(session: Session, token: str) -> Participant | None:
 
 
 def save_answer(session: Session, *, participant: Participant, state: Mapping[str, Any],
-                records: Iterable[Record], now: datetime, completed: bool) -> None:
-    """Store the new session state and every record of one answer, in one transaction."""
+                records: Iterable[Record], now: datetime, ended: str | None = None) -> None:
+    """Store the new session state and every record of one answer, in one transaction;
+    ``ended``: the session has ended with this outcome, which becomes its status."""
     participant.state = dict(state)
     participant.step_id = int(state["step_id"])
     participant.last_activity_at = now
-    if completed:
-        participant.status = "completed"
+    if ended is not None:
+        participant.status = ended
     step_id = int(state["step_id"]) - 1
     by_table: dict[type, list[dict[str, Any]]] = {}
     for record in records:
@@ -181,7 +182,7 @@ def _response_row(r: ResponseRecord, step_id: int) -> dict[str, Any]:
 def _questionnaire_row(r: QuestionnaireRecord, step_id: int) -> dict[str, Any]:
     return {"step_id": step_id, "format": r.format, "timing": r.timing,
             "questionnaire": r.questionnaire, "instrument": r.instrument, "item": r.item,
-            "value": r.value}
+            "value": r.value, "text": r.text, "attention_failed": r.attention_failed}
 
 
 def _preference_row(r: PreferenceRecord, step_id: int) -> dict[str, Any]:

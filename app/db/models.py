@@ -78,6 +78,8 @@ class Participant(Base):
                                           index=True)
     token: Mapped[str] = mapped_column(String(64), unique=True, index=True)
     external_id: Mapped[str | None] = mapped_column(String(200))
+    # The join link's kept parameters (``recruitment.keep_parameters``): private, like the ID.
+    recruitment_parameters: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
     label: Mapped[str | None] = mapped_column(String(200))
     order_index: Mapped[int] = mapped_column(Integer)
     condition_order: Mapped[list[Any]]
@@ -145,7 +147,11 @@ class QuestionnaireAnswer(_ParticipantRow, Base):
     questionnaire: Mapped[str] = mapped_column(String(60))
     instrument: Mapped[str] = mapped_column(String(60))
     item: Mapped[str] = mapped_column(String(60))
-    value: Mapped[float] = mapped_column(Float)
+    # A number, a choice's option number (1-based) or how many options a multi ticked; None
+    # for a text. ``text``: the choice's option, the multi's options (JSON list), the text.
+    value: Mapped[float | None] = mapped_column(Float, nullable=True)
+    text: Mapped[str | None] = mapped_column(Text, nullable=True)
+    attention_failed: Mapped[bool | None] = mapped_column(nullable=True)  # attention checks
 
 
 class PreferenceEstimate(_ParticipantRow, Base):

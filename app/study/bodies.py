@@ -98,10 +98,22 @@ class Ack(_Answer):
     ack: Literal[True]
 
 
-class QuestionnaireAnswers(_Answer):
-    """Every item of the questionnaire by id, each a number on the item's scale."""
+class Decline(_Answer):
+    """Consent declined: the session ends as ``no_consent``."""
 
-    answers: dict[ItemId, Annotated[float, Field(allow_inf_nan=False)]] = Field(max_length=100)
+    decline: Literal[True]
+
+
+#: One item's answer: a number (scales, likert, slider, number), an option's text (choice), a
+#: list of option texts (multi) or a text; each is checked against its item by the stage.
+AnswerValue = (Annotated[float, Field(allow_inf_nan=False)] | text(max_length=5000)
+               | Annotated[list[text(max_length=200)], Field(max_length=30)])
+
+
+class QuestionnaireAnswers(_Answer):
+    """The questionnaire's items by id (an optional item may be left out)."""
+
+    answers: dict[ItemId, AnswerValue] = Field(max_length=100)
 
 
 class Skip(_Answer):

@@ -64,6 +64,21 @@ class ParticipantBot:
         action = self.mdp.action_index(view.action) if view.action else options[0]
         return Query(view.format, view.state.id, action, options)
 
+    def item_value(self, item: ItemView) -> float | str | list[str]:
+        """A seeded answer of the item's type."""
+        if item.type == "choice":
+            return str(self.rng.choice(item.options))
+        if item.type == "multi":
+            return [o for o in item.options if self.rng.random() < 0.5]
+        if item.type == "text":
+            return "An answer."
+        if item.type == "number":
+            lo = item.min if item.min is not None else 0
+            hi = item.max if item.max is not None else lo + 100
+            return float(int(self.rng.integers(int(lo), int(hi) + 1))) if item.step else \
+                float(self.rng.uniform(lo, hi))
+        return self.scale_value(item)
+
     def scale_value(self, item: ItemView) -> float:
         """A seeded value on the item's scale."""
         n = int(round((item.max - item.min) / item.step))

@@ -24,6 +24,10 @@ betas             RI's rationality per format, fitted from the training answers
 learners          per condition, the learner's ``to_state()``
 batch_answers     the answers to the current learning round so far
 results           per condition, its evaluated policy and rollout
+started_at        when the session's first step was served (``recruitment.time_limit_minutes``)
+outcome           how the session ended: None until the done step, then completed, no_consent,
+                  screened_out or timed_out (:data:`OUTCOMES`)
+attention_failures  how many attention checks the participant failed
 ================  ===============================================================================
 """
 
@@ -33,6 +37,7 @@ import hashlib
 import json
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from datetime import datetime
 from typing import Any
 
 import numpy as np
@@ -51,6 +56,8 @@ from app.study.steps import Progress
 from app.study.training import finish_training
 
 SESSION_VERSION = 1
+#: Every way a session ends (the done step's ``outcome``, the exports' ``outcome`` column).
+OUTCOMES = ("completed", "no_consent", "screened_out", "timed_out")
 
 
 @dataclass
@@ -78,7 +85,7 @@ def new_session(ctx: SessionContext, order: list[str], seed: int, now: str) -> d
             "step_id": 1, "served_at": now, "last": None, "practice": practice,
             "practice_answers": {fmt: [] for fmt in protocol.formats}, "ratings": {},
             "preferences": None, "betas": None, "learners": {}, "batch_answers": [],
-            "results": {}}
+            "results": {}, "started_at": now, "outcome": None, "attention_failures": 0}
 
 
 def _practice_queries(mdp: TabularMDP, fmt: str, n: int, rng: np.random.Generator) -> list[Query]:
@@ -141,13 +148,46 @@ def answer_step(ctx: SessionContext, state: Mapping[str, Any], step_id: int, bod
         kind=handler.step_kind, served_at=new["served_at"], answered_at=now,
         client_time_ms=answer.time_on_step_ms(), client_shown_at=answer.shown_at(),
         client_answered_at=answer.answered_at()), *turn.records]
-    if turn.advance:
+    if turn.end is not None:
+        _end(ctx, new, turn.end)
+    elif turn.advance:
         new["stage"] += 1
         records += _enter_stage(ctx, new)
+        if current_stage(ctx, new).kind == "done":
+            new["outcome"] = "completed"
     new["last"] = {"step_id": step_id, "digest": digest}
     new["step_id"] = step_id + 1
     new["served_at"] = sent_at() if sent_at else now
     return Outcome(new, current_step(ctx, new), records)
+
+
+def _end(ctx: SessionContext, state: dict[str, Any], outcome: str) -> None:
+    """Move the cursor to the done stage with ``outcome``."""
+    state["outcome"] = outcome
+    state["stage"] = len(ctx.outline(state["order"])) - 1
+
+
+def time_out(ctx: SessionContext, state: Mapping[str, Any], now: datetime) -> dict[str, Any] | None:
+    """The state of a session past ``recruitment.time_limit_minutes`` (ended as timed out,
+    the data so far kept), or None while it has time left or has ended already."""
+    left = seconds_left(ctx, state, now)
+    if left is None or left > 0:
+        return None
+    new = _copy_state(state)
+    _end(ctx, new, "timed_out")
+    new["last"] = None
+    new["step_id"] = state["step_id"] + 1
+    new["served_at"] = now.isoformat()
+    return new
+
+
+def seconds_left(ctx: SessionContext, state: Mapping[str, Any], now: datetime) -> float | None:
+    """How long the session has left (None: no time limit, or it has ended)."""
+    limit = ctx.protocol.recruitment.time_limit_minutes
+    if limit is None or state.get("outcome") or not state.get("started_at"):
+        return None
+    started = datetime.fromisoformat(state["started_at"])
+    return limit * 60 - (now - started).total_seconds()
 
 
 def _copy_state(state: Mapping[str, Any]) -> dict[str, Any]:

@@ -34,6 +34,9 @@ class Stage:
 def session_outline(protocol: Protocol, order: list[str]) -> list[Stage]:
     """Every stage of a session, in order, for a participant with condition ``order``."""
     stages = [Stage("consent", "training")]
+    stages += [Stage("questionnaire", "training", questionnaire=q,
+                     context={"when": "after_consent"})
+               for q in protocol.questionnaires.after_consent]
     stages += [Stage("instructions", "training", index=i)
                for i in range(len(protocol.instructions))]
     for fmt in protocol.formats:

@@ -9,6 +9,7 @@ from typing import Any
 from app.afs.domains import DOMAIN_NAMES
 from app.afs.formats import FORMAT_NAMES, get_format
 from app.afs.strategies import STRATEGY_NAMES
+from app.study.protocol.custom import ITEM_TYPES
 from app.study.questionnaires import PLACEMENT
 
 STRATEGIES: dict[str, str] = {
@@ -30,10 +31,22 @@ QUESTIONNAIRES: dict[str, str] = {
     "format_ratings": "psi and effort C of the format just practised",
     "closing": "the closing comparison of the sessions",
     "pilot_assessment": "the simulation pilot's assessment of a session",
+    "demographics": "age, gender, prior experience with robots (the participants table)",
 }
 assert set(QUESTIONNAIRES) == set(PLACEMENT)
 
-_SLOT_PATHS = {"after_format": "training.after_format",
+#: custom_questionnaires' item types: what each asks and its fields.
+ITEM_TYPE_TEXTS: dict[str, str] = {
+    "likert": "1..points (2-11, default 7), anchors; may be an attention check",
+    "slider": "a number in min..max on step, anchors",
+    "choice": "one of options (2-30 texts); may be an attention check",
+    "multi": "any of options (2-30 texts)",
+    "number": "a number typed in, min, max, integer (default true)",
+    "text": "free text, max_length (1-5000, default 1000), lines (1: one line)",
+}
+assert set(ITEM_TYPE_TEXTS) == set(ITEM_TYPES)
+_SLOT_PATHS = {"after_consent": "questionnaires.after_consent",
+               "after_format": "training.after_format",
                "before_condition": "questionnaires.before_condition",
                "after_condition": "questionnaires.after_condition",
                "closing": "questionnaires.closing"}
@@ -47,6 +60,7 @@ def protocol_reference() -> dict[str, Any]:
         "questionnaires": [{"id": q, "text": QUESTIONNAIRES[q],
                             "where": [_SLOT_PATHS[slot] for slot in PLACEMENT[q]]}
                            for q in PLACEMENT],
+        "item_types": [{"id": t, "text": ITEM_TYPE_TEXTS[t]} for t in ITEM_TYPES],
         "domains": list(DOMAIN_NAMES),
         "clustering": ["kmeans", "kcenters"],
         "schemes": [{"id": "latin_square", "text": "balanced Latin square (default)"},

@@ -13,10 +13,14 @@ alignment          user alignment, 7-point Likert: critical states, formats (pap
 format_ratings     psi and effort C of one feedback format (training, after its practice)
 closing            per-condition speed and safety, multi- vs single-format preference
 pilot_assessment   the simulation pilot's questions (paper, appendix, Table "qualitative")
+demographics       age, gender, prior experience with robots (paper, Participants)
 =================  ============================================================================
 
-Every answer is a number; a yes/no item is 0 (no) / 1 (yes). ``validate_answers`` is what the
-server calls on a posted questionnaire; ``score_tlx`` and ``score_rosas`` are for the analysis.
+A protocol may add its own (``custom_questionnaires``: items of type likert, slider, choice,
+multi, number or text). A shipped item's answer is a number (a yes/no item is 0 (no) / 1
+(yes)); a choice is its option's text, a multi a list of option texts, a text a string.
+``validate_answers`` is what the server calls on a posted questionnaire; ``score_tlx`` and
+``score_rosas`` are for the analysis.
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ from itertools import combinations
 from typing import Any, Protocol
 
 from app.afs.formats import AnswerError
-from app.study.wording import TITLES
+from app.study.wording import DEMOGRAPHICS, PREFER_NOT_TO_SAY, ROBOT_EXPERIENCE, TITLES
 
 
 class StudySettings(Protocol):
@@ -41,22 +45,26 @@ class StudySettings(Protocol):
     def formats(self) -> list[str]: ...
     @property
     def conditions(self) -> list[Any]: ...  # each with .name
+    @property
+    def custom_questionnaires(self) -> list[Any]: ...  # app.study.protocol.custom models
 
 #: Where a questionnaire may be scheduled (the lists of a protocol that name questionnaires).
-SLOTS = ("after_format", "before_condition", "after_condition", "closing")
+SLOTS = ("after_consent", "after_format", "before_condition", "after_condition", "closing")
+_AFTER_A_TASK = SLOTS[1:]
 
 #: Questionnaire id -> the slots it may be scheduled in. ``format_ratings`` needs a format,
 #: ``closing`` the participant's conditions; ``alignment`` and ``pilot_assessment`` ask about
-#: the session that has just ended.
+#: the session that has just ended; the workload and impression scales about a task done.
 PLACEMENT: dict[str, tuple[str, ...]] = {
-    "nasa_tlx": SLOTS,
-    "nasa_tlx_weights": SLOTS,
-    "rosas": SLOTS,
-    "trust": SLOTS,
+    "nasa_tlx": _AFTER_A_TASK,
+    "nasa_tlx_weights": _AFTER_A_TASK,
+    "rosas": _AFTER_A_TASK,
+    "trust": _AFTER_A_TASK,
     "alignment": ("after_condition",),
     "format_ratings": ("after_format",),
     "closing": ("closing",),
     "pilot_assessment": ("after_condition",),
+    "demographics": SLOTS,
 }
 QUESTIONNAIRE_IDS = tuple(PLACEMENT)
 #: Where each instrument comes from, for codebooks.
@@ -69,6 +77,7 @@ INSTRUMENT_SOURCES: dict[str, str] = {
     "format_ratings": "custom: psi(f) and C(f) of one format (paper, Procedure: training)",
     "closing": "custom comparison of the conditions (paper, Procedure: closing)",
     "pilot_assessment": "custom (paper, appendix: pilot study in simulation, Table qualitative)",
+    "demographics": "custom: age, gender, prior experience with robots (paper, Participants)",
 }
 
 #: NASA-TLX subscales: id -> (title, question). Performance runs from good (low) to poor (high),
@@ -109,20 +118,44 @@ class QuestionnaireError(AnswerError):
     """
 
 
+#: Item types whose answer is a number.
+NUMERIC_TYPES = ("scale", "likert", "slider", "number")
+
+
 @dataclass(frozen=True)
 class Item:
-    """One numeric question: the answer is a number in [min, max] on the grid min + k * step."""
+    """One question.
+
+    ``scale`` (the shipped instruments), ``likert`` and ``slider``: a number in [min, max] on
+    the grid min + k * step; ``number``: a number typed in, in [min, max] where given, whole
+    when ``step`` is 1 (``step`` None: any); ``choice``: one of ``options``; ``multi``: a list
+    of them; ``text``: at most ``max_length`` characters. ``attention`` is the expected answer
+    of an attention check.
+    """
 
     id: str
     text: str
-    min: float
-    max: float
-    step: float
+    min: float | None = None
+    max: float | None = None
+    step: float | None = None
     anchors: tuple[str, str] | None = None  # labels of the min and max ends
+    type: str = "scale"
+    options: tuple[str, ...] = ()
+    required: bool = True
+    max_length: int | None = None
+    lines: int | None = None
+    attention: float | str | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        return {"id": self.id, "text": self.text, "min": self.min, "max": self.max,
-                "step": self.step, "anchors": None if self.anchors is None else list(self.anchors)}
+        return {"id": self.id, "text": self.text, "type": self.type, "min": self.min,
+                "max": self.max, "step": self.step,
+                "anchors": None if self.anchors is None else list(self.anchors),
+                "options": list(self.options) or None, "required": self.required,
+                "max_length": self.max_length, "lines": self.lines}
+
+    def failed_attention(self, value: Any) -> bool:
+        """Whether ``value`` (a checked answer) fails this item's attention check."""
+        return self.attention is not None and value != self.attention
 
 
 @dataclass(frozen=True)
@@ -170,6 +203,9 @@ def get_questionnaire(qid: str, protocol: StudySettings,
     Questionnaire
     """
     context = context or {}
+    for custom in getattr(protocol, "custom_questionnaires", ()):
+        if custom.id == qid:
+            return custom_questionnaire(custom)
     if qid not in PLACEMENT:
         raise ValueError(f"unknown questionnaire {qid!r}; expected one of {list(PLACEMENT)}")
     if qid == "nasa_tlx":
@@ -278,43 +314,121 @@ def _closing(conditions: Sequence[tuple[str, str]]) -> Questionnaire:
                          "Think back over all the sessions, in the order you did them.")
 
 
+def _demographics() -> Questionnaire:
+    w = DEMOGRAPHICS
+    items = (
+        Item("age", w["age"], 18, 100, 1, type="number"),
+        Item("gender", w["gender"], type="choice", options=w["gender_options"]),
+        Item("gender_self", w["gender_self"], type="text", required=False, max_length=100,
+             lines=1),
+        Item("robot_experience", w["robot_experience"], type="choice",
+             options=(*ROBOT_EXPERIENCE, PREFER_NOT_TO_SAY)),
+    )
+    return Questionnaire("demographics", w["title"], "demographics", items, w["text"])
+
+
 _FIXED = {"rosas": _rosas, "trust": _trust, "alignment": _alignment,
-          "pilot_assessment": _pilot_assessment}
+          "pilot_assessment": _pilot_assessment, "demographics": _demographics}
 
 
-def validate_answers(q: Questionnaire, answers: Any) -> dict[str, float]:
-    """Check a posted questionnaire and return its answers as floats, in item order.
+def custom_questionnaire(spec: Any) -> Questionnaire:
+    """A protocol's own questionnaire (``app.study.protocol.custom.CustomQuestionnaire``)."""
+    return Questionnaire(spec.id, spec.title, spec.id,
+                         tuple(_custom_item(i) for i in spec.items), spec.text)
+
+
+def _custom_item(spec: Any) -> Item:
+    common = {"required": spec.required, "type": spec.type}
+    anchors = tuple(spec.anchors) if getattr(spec, "anchors", None) else None
+    if spec.type == "likert":
+        return Item(spec.id, spec.text, 1, spec.points, 1, anchors, attention=spec.attention,
+                    **common)
+    if spec.type == "slider":
+        return Item(spec.id, spec.text, spec.min, spec.max, spec.step, anchors, **common)
+    if spec.type == "number":
+        return Item(spec.id, spec.text, spec.min, spec.max, 1 if spec.integer else None,
+                    **common)
+    if spec.type in ("choice", "multi"):
+        return Item(spec.id, spec.text, options=tuple(spec.options),
+                    attention=getattr(spec, "attention", None), **common)
+    return Item(spec.id, spec.text, max_length=spec.max_length, lines=spec.lines, **common)
+
+
+Value = float | str | list[str]
+
+
+def validate_answers(q: Questionnaire, answers: Any) -> dict[str, Value]:
+    """Check a posted questionnaire and return its answers in item order (numbers as floats).
 
     Raises
     ------
     QuestionnaireError
-        On the first problem, in item order: a missing item, a non-number (booleans, strings,
-        NaN and infinities are refused), a value out of [min, max] or off the step grid; then
-        an item the questionnaire does not have. ``field`` is ``answers.<item id>``.
+        On the first problem, in item order: a missing required item, an answer that does not
+        fit its item (see :func:`check_value`); then an item the questionnaire does not have.
+        ``field`` is ``answers.<item id>``.
     """
     if not isinstance(answers, Mapping):
-        raise QuestionnaireError("answers", "expected an object mapping item id to a number")
-    out: dict[str, float] = {}
+        raise QuestionnaireError("answers", "expected an object mapping item id to an answer")
+    out: dict[str, Value] = {}
     for item in q.items:
         field = f"answers.{item.id}"
         if item.id not in answers:
-            raise QuestionnaireError(field, "missing: every item must be answered")
+            if item.required:
+                raise QuestionnaireError(field, "missing: this item must be answered")
+            continue
+        problem = check_value(item, answers[item.id])
+        if problem is not None:
+            raise QuestionnaireError(field, problem)
         value = answers[item.id]
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
-                value):
-            raise QuestionnaireError(field, f"expected a number, got {value!r}")
-        if not item.min <= value <= item.max:
-            raise QuestionnaireError(field, f"{value} is out of range [{item.min}, {item.max}]")
-        k = (value - item.min) / item.step
-        if abs(k - round(k)) > 1e-9:
-            raise QuestionnaireError(field, f"{value} is not on the scale: expected {item.min} "
-                                            f"plus a multiple of {item.step}")
-        out[item.id] = float(value)
-    unknown = [key for key in answers if key not in out]
+        out[item.id] = float(value) if item.type in NUMERIC_TYPES else value
+    unknown = [key for key in answers if key not in q.item_ids]
     if unknown:
         raise QuestionnaireError(f"answers.{unknown[0]}",
                                  f"unknown item; expected only {list(q.item_ids)}")
     return out
+
+
+def check_value(item: Item, value: Any) -> str | None:
+    """Why ``value`` is no answer to ``item``, or None.
+
+    Numbers: booleans, strings, NaN and infinities are refused, as is a value out of [min, max]
+    or off the grid min + k * step. A choice is one option's text, a multi a list of distinct
+    option texts, a text a string of at most ``max_length`` characters (an empty string of an
+    optional item is no answer: leave it out).
+    """
+    if item.type in NUMERIC_TYPES:
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
+                value):
+            return f"expected a number, got {value!r}"
+        if (item.min is not None and value < item.min) or (item.max is not None and
+                                                           value > item.max):
+            return f"{value} is out of range [{item.min}, {item.max}]"
+        if item.step is not None:
+            k = (value - (item.min or 0)) / item.step
+            if abs(k - round(k)) > 1e-9:
+                return (f"{value} is not on the scale: expected {item.min or 0} plus a "
+                        f"multiple of {item.step}")
+        return None
+    if item.type == "choice":
+        if not isinstance(value, str) or value not in item.options:
+            return f"expected one of the options {list(item.options)}, got {value!r}"
+        return None
+    if item.type == "multi":
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            return f"expected a list of options, got {value!r}"
+        wrong = [v for v in value if v not in item.options]
+        if wrong:
+            return f"{wrong[0]!r} is not one of the options {list(item.options)}"
+        if len(set(value)) != len(value):
+            return "an option is listed more than once"
+        return None
+    if not isinstance(value, str):
+        return f"expected a text, got {value!r}"
+    if not value.strip():
+        return "empty: write an answer" if item.required else "empty: leave the item out"
+    if item.max_length is not None and len(value) > item.max_length:
+        return f"{len(value)} characters; at most {item.max_length}"
+    return None
 
 
 def tlx_weights(comparisons: Mapping[str, float]) -> dict[str, int]:

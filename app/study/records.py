@@ -53,14 +53,20 @@ class ResponseRecord(Record):
 
 @dataclass(frozen=True, kw_only=True)
 class QuestionnaireRecord(Record):
-    """One item of one questionnaire (the long format of the exports)."""
+    """One item of one questionnaire (the long format of the exports).
+
+    ``value`` is a number's value, a choice's option number (1-based) or how many options a
+    multi ticked; ``text`` a choice's option, a multi's options (as a JSON list) or a text's
+    text. ``attention_failed`` is None unless the item is an attention check."""
 
     format: str | None
     timing: str | None  # before / after a condition
     questionnaire: str
     instrument: str
     item: str
-    value: float
+    value: float | None
+    text: str | None = None
+    attention_failed: bool | None = None
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -70,14 +70,22 @@ class QueryView(_View):
 
 
 class ItemView(_View):
-    """One numeric question: the answer is min + k * step, at most max."""
+    """One question. ``scale``, ``likert``, ``slider``: the answer is min + k * step, at most
+    max; ``number``: a number in [min, max] (each where given), whole when ``step`` is 1;
+    ``choice``: one of ``options``; ``multi``: a list of them; ``text``: at most
+    ``max_length`` characters in a box of ``lines`` lines."""
 
     id: str
     text: str
-    min: float
-    max: float
-    step: float
+    type: Literal["scale", "likert", "slider", "choice", "multi", "number", "text"] = "scale"
+    min: float | None
+    max: float | None
+    step: float | None
     anchors: list[str] | None = Field(description="labels of the min and max ends")
+    options: list[str] | None = None
+    required: bool = True
+    max_length: int | None = None
+    lines: int | None = None
 
 
 class QuestionnaireView(_View):
@@ -116,6 +124,9 @@ class StepBase(_View):
                                               "and closing")
     progress: Progress
     served_at: str = Field(description="when the step was first sent (ISO 8601, UTC)")
+    time_left_seconds: float | None = Field(
+        default=None, description="the time the session has left, once it is short "
+        "(recruitment.time_limit_minutes); null otherwise")
 
 
 class PictureView(_View):

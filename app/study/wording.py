@@ -42,3 +42,32 @@ TUTORIALS = {
 }
 assert set(TITLES) == set(QUESTIONS) == set(TUTORIALS) == set(FORMAT_NAMES)  # a new format
 # needs all three texts
+
+# -- the shipped demographics questionnaire (nothing in it identifies the person) ---------------
+#: Prior experience with robots: the paper's four categories (Participants).
+ROBOT_EXPERIENCE = ("No prior awareness of similar products",
+                    "General awareness of similar robot products",
+                    "Interacted with robots through product demos",
+                    "Researched or investigated robots")
+PREFER_NOT_TO_SAY = "Prefer not to say"
+DEMOGRAPHICS = {
+    "title": "About you",
+    "text": "A few questions about you. Nothing here identifies you.",
+    "age": "How old are you (in years)?",
+    "gender": "What is your gender?",
+    "gender_options": ("Woman", "Man", "Non-binary", "I describe myself another way",
+                       PREFER_NOT_TO_SAY),
+    "gender_self": "If you describe yourself another way: how? (optional)",
+    "robot_experience": "Which best describes your prior experience with robots?",
+}
+
+# -- how a session ends, as the done page words it ----------------------------------------------
+OUTCOMES = {
+    "completed": "Thank you! You have finished the study.",
+    "no_consent": "You chose not to take part. Nothing you did here is used, and you may "
+                  "close this page.",
+    "screened_out": "Thank you for your time. Some of your answers did not match what the "
+                    "questions asked for, so the study ends here.",
+    "timed_out": "The time for this study has run out, so the study ends here. Thank you for "
+                 "your time.",
+}

@@ -42,7 +42,9 @@ def test_every_instrument_builds(kinova: Protocol) -> None:
         assert len(set(q.item_ids)) == len(q.items)
         d = q.to_dict()
         assert set(d) >= {"id", "title", "instrument", "items"}
-        assert set(d["items"][0]) == {"id", "text", "min", "max", "step", "anchors"}
+        assert set(d["items"][0]) == {"id", "text", "type", "min", "max", "step", "anchors",
+                                      "options", "required", "max_length", "lines"}
+        assert "attention" not in d["items"][0]  # the expected answer is never sent
 
 
 def test_nasa_tlx_follows_the_protocol_scale(kinova: Protocol) -> None:

@@ -16,6 +16,7 @@ from pydantic import (
 from app.afs.domains.base import TabularMDP
 from app.afs.domains.grid import GRID_DOMAINS
 from app.study.errors import problem_message
+from app.study.protocol.custom import ITEM_TYPES, CustomQuestionnaire, questionnaire_problems
 from app.study.protocol.schema import (
     MAX_PERMUTED_CONDITIONS,
     ConditionSpec,
@@ -26,6 +27,7 @@ from app.study.protocol.schema import (
     TLXSpec,
     TrainingSpec,
 )
+from app.study.questionnaires import PLACEMENT
 
 
 def protocol_from_dict(data: Any, source: str = "protocol",
@@ -54,6 +56,7 @@ def protocol_from_dict(data: Any, source: str = "protocol",
         sections = dict(protocol)
         sections["conditions"] = list(enumerate(protocol.conditions))
     problems.extend(p for p in _cross_checks(sections, base_dir) if p not in problems)
+    problems.extend(_unknown_questionnaires(data, sections))
     if problems or protocol is None:
         raise ProtocolError(problems, source=source)
     layout = protocol.domain.layout_path(base_dir)
@@ -67,7 +70,7 @@ def protocol_from_dict(data: Any, source: str = "protocol",
 def _pydantic_problems(exc: ValidationError) -> list[str]:
     problems = []
     for error in exc.errors(include_url=False):
-        path = ".".join(str(part) for part in error["loc"]) or "protocol"
+        path = ".".join(str(part) for part in _without_tags(error["loc"])) or "protocol"
         message = problem_message(error)
         value = error.get("input")
         if error["type"] not in ("missing", "extra_forbidden", "value_error") and not isinstance(
@@ -75,6 +78,13 @@ def _pydantic_problems(exc: ValidationError) -> list[str]:
             message += f" (got {value!r})"
         problems.append(f"{path}: {message}")
     return problems
+
+
+def _without_tags(loc: tuple[Any, ...]) -> tuple[Any, ...]:
+    """An item's path without the item type pydantic puts after it (``items.0.likert.points``
+    is ``items.0.points``)."""
+    return tuple(part for i, part in enumerate(loc)
+                 if not (part in ITEM_TYPES and i >= 2 and loc[i - 2] == "items"))
 
 
 def _valid_sections(data: Mapping[str, Any]) -> dict[str, Any]:
@@ -163,10 +173,47 @@ def _cross_checks(s: Mapping[str, Any], base_dir: str | Path | None) -> list[str
     if "questionnaires" in s:
         q = s["questionnaires"]
         schedule |= {f"questionnaires.{slot}": getattr(q, slot)
-                     for slot in ("before_condition", "after_condition", "closing")}
+                     for slot in ("after_consent", "before_condition", "after_condition",
+                                  "closing")}
     if "tlx" in s and training is not None and "questionnaires" in s:
         problems.extend(_check_tlx(s["tlx"], schedule))
+    problems.extend(_check_custom(s.get("custom_questionnaires")))
     return problems
+
+
+def _check_custom(custom: list[CustomQuestionnaire] | None) -> list[str]:
+    """The protocol's own questionnaires: ids unique among every questionnaire, each item
+    right."""
+    problems: list[str] = []
+    first: dict[str, int] = {}
+    for i, q in enumerate(custom or []):
+        path = f"custom_questionnaires.{i}"
+        if q.id in PLACEMENT:
+            problems.append(f"{path}.id: {q.id!r} is a shipped questionnaire's id; choose "
+                            "another")
+        elif q.id in first:
+            problems.append(f"{path}.id: duplicate questionnaire id {q.id!r} (also "
+                            f"custom_questionnaires.{first[q.id]})")
+        first.setdefault(q.id, i)
+        problems.extend(questionnaire_problems(q, path))
+    return problems
+
+
+def _unknown_questionnaires(data: Mapping[str, Any], s: Mapping[str, Any]) -> list[str]:
+    """Every scheduled id that names no questionnaire, read from the data as given (so it is
+    reported even where its list has other problems); not checked when the protocol's own
+    questionnaires did not validate (one of theirs would be reported as unknown too)."""
+    if "custom_questionnaires" not in s:
+        return []
+    known = [*PLACEMENT, *(q.id for q in s["custom_questionnaires"])]
+    lists = {"training.after_format": (data.get("training") or {}).get("after_format")
+             if isinstance(data.get("training"), Mapping) else None}
+    schedule = data.get("questionnaires")
+    if isinstance(schedule, Mapping):
+        lists |= {f"questionnaires.{slot}": ids for slot, ids in schedule.items()}
+    return [f"{path}.{j}: unknown questionnaire {qid!r}; expected one of {known}"
+            for path, ids in lists.items() if isinstance(ids, list)
+            for j, qid in enumerate(ids) if isinstance(qid, str) and qid not in known]
 
 
 def _check_domain(domain: DomainSpec, base_dir: str | Path | None

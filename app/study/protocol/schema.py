@@ -28,7 +28,8 @@ from app.afs.memo import memoised
 from app.afs.strategies import STRATEGY_NAMES, StrategyOptions
 from app.resources import resource_dir
 from app.study.counterbalance import condition_orders
-from app.study.questionnaires import PLACEMENT, QUESTIONNAIRE_IDS
+from app.study.protocol.custom import CustomQuestionnaire
+from app.study.questionnaires import PLACEMENT, QUESTIONNAIRE_IDS, SLOTS
 from app.study.wording import TUTORIALS
 
 #: Where bare protocol names are looked up: ``study_protocols/<name>.yaml`` (``app.resources``).
@@ -86,18 +87,21 @@ def _enum(names: Sequence[str]) -> Any:
 FormatName = Annotated[str, _one_of("format", FORMAT_NAMES), _enum(FORMAT_NAMES)]
 StrategyName = Annotated[str, _one_of("strategy", STRATEGY_NAMES), _enum(STRATEGY_NAMES)]
 DomainName = Annotated[str, _one_of("domain", DOMAIN_NAMES), _enum(DOMAIN_NAMES)]
-QuestionnaireId = Annotated[str, _one_of("questionnaire", QUESTIONNAIRE_IDS),
-                            _enum(QUESTIONNAIRE_IDS)]
+#: A shipped questionnaire's id or one of the protocol's own (``custom_questionnaires``; that
+#: an id names one is checked with the whole protocol).
+QuestionnaireId = Annotated[str, StringConstraints(pattern=r"^[a-z][a-z0-9_]*$", max_length=60),
+                            Field(json_schema_extra={"examples": list(QUESTIONNAIRE_IDS)})]
 Text = Annotated[str, StringConstraints(strip_whitespace=True, min_length=1)]
 
 
 def _scheduled(slot: str) -> Any:
-    """A list of questionnaire ids for ``slot``: known, each once, each askable there."""
+    """A list of questionnaire ids for ``slot``: each once, a shipped one only where it can be
+    asked (a protocol's own may be asked anywhere)."""
     def check(ids: list[str]) -> list[str]:
         _unique(ids)
         misplaced = [f"{q!r} cannot be asked here (it belongs in "
                      f"{' or '.join(_slot_path(p) for p in PLACEMENT[q])})"
-                     for q in ids if slot not in PLACEMENT[q]]
+                     for q in ids if q in PLACEMENT and slot not in PLACEMENT[q]]
         if misplaced:
             raise ValueError("; ".join(misplaced))
         return ids
@@ -108,8 +112,8 @@ def _slot_path(slot: str) -> str:
     return f"training.{slot}" if slot == "after_format" else f"questionnaires.{slot}"
 
 
-AfterFormat, BeforeCondition, AfterCondition, Closing = (
-    _scheduled(slot) for slot in ("after_format", "before_condition", "after_condition", "closing"))
+AfterConsent, AfterFormat, BeforeCondition, AfterCondition, Closing = (
+    _scheduled(slot) for slot in SLOTS)
 
 
 class _Model(BaseModel):
@@ -270,6 +274,7 @@ class PreferenceSpec(_Model):
 
 
 class QuestionnaireSchedule(_Model):
+    after_consent: AfterConsent = []
     before_condition: BeforeCondition = []
     after_condition: AfterCondition = []
     closing: Closing = []
@@ -293,6 +298,29 @@ class RecruitmentSpec(_Model):
         "PROLIFIC_PID"
     completion_url: Annotated[str | None, AfterValidator(_check_url)] = None
     abandon_after_minutes: float = Field(default=60, gt=0)
+    #: A session not finished this long after its first step ends as timed out (None: never).
+    time_limit_minutes: float | None = Field(default=None, gt=0)
+    #: Join-link parameters kept with the external ID (exported only in the private export).
+    keep_parameters: Annotated[list[Annotated[str, StringConstraints(
+        pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=60)]], AfterValidator(_unique),
+        Field(max_length=10)] = ["STUDY_ID", "SESSION_ID"]
+
+
+CompletionCode = Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9_-]{1,64}$")]
+
+
+class OutcomeCompletion(_Model):
+    """What a session that ended another way than completed shows: its code and URL."""
+
+    code: CompletionCode | None = None
+    url: Annotated[str | None, AfterValidator(_check_url)] = None
+
+
+class ScreeningSpec(_Model):
+    """``screen_out_after``: the session ends as screened out after this many failed attention
+    checks (None: never; failures are only recorded)."""
+
+    screen_out_after: int | None = Field(default=None, ge=1)
 
 
 class CompletionSpec(_Model):
@@ -301,9 +329,19 @@ class CompletionSpec(_Model):
     ``redirect_after_seconds`` (0: only a link). Prolific: ``code`` is the study's completion
     code and ``url`` ``https://app.prolific.com/submissions/complete?cc=<code>``."""
 
-    code: Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9_-]{1,64}$")] | None = None
+    code: CompletionCode | None = None
     url: Annotated[str | None, AfterValidator(_check_url)] = None
     redirect_after_seconds: float = Field(default=5, ge=0, le=600)
+    no_consent: OutcomeCompletion = OutcomeCompletion()
+    screened_out: OutcomeCompletion = OutcomeCompletion()
+    timed_out: OutcomeCompletion = OutcomeCompletion()
+
+    def of(self, outcome: str) -> tuple[str | None, str | None]:
+        """The code and URL of ``outcome`` (``completed`` or one of the others)."""
+        if outcome == "completed":
+            return self.code, self.url
+        other: OutcomeCompletion = getattr(self, outcome)
+        return other.code, other.url
 
 
 class TLXSpec(_Model):
@@ -335,7 +373,9 @@ class Protocol(_Model):
     training: TrainingSpec = TrainingSpec()
     preferences: PreferenceSpec = PreferenceSpec()
     conditions: list[ConditionSpec] = Field(min_length=1)
+    custom_questionnaires: list[CustomQuestionnaire] = Field(default=[], max_length=50)
     questionnaires: QuestionnaireSchedule = QuestionnaireSchedule()
+    screening: ScreeningSpec = ScreeningSpec()
     queries: QueriesSpec = QueriesSpec()
     rollout: bool = True
     counterbalancing: CounterbalancingSpec = CounterbalancingSpec()

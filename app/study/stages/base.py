@@ -28,11 +28,13 @@ State = dict[str, Any]
 
 @dataclass
 class Turn:
-    """What answering a stage's step did: the records to store, and whether the session moves
-    on to the next stage (a learning stage stays until its learner stops)."""
+    """What answering a stage's step did: the records to store, whether the session moves
+    on to the next stage (a learning stage stays until its learner stops), and whether it
+    ends here with another outcome than completed (``no_consent``, ``screened_out``)."""
 
     records: list[Record] = field(default_factory=list)
     advance: bool = True
+    end: str | None = None
 
 
 class StageKind:

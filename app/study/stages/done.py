@@ -1,4 +1,4 @@
-"""The end of the session: nothing to answer; the protocol's completion code and link, if any."""
+"""The end of the session: nothing to answer; how it ended, and that outcome's code and link."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ from pydantic import Field
 from app.study.errors import ConflictError
 from app.study.stages.base import StageKind
 from app.study.steps import StepBase
+from app.study.wording import OUTCOMES
 
 NOTHING_TO_ANSWER = "the session is complete; there is nothing to answer"
 
@@ -18,6 +19,9 @@ class DoneStep(StepBase):
 
     kind: Literal["done"] = "done"
     codebook: ClassVar[str] = "the end"
+    outcome: Literal["completed", "no_consent", "screened_out", "timed_out"] = Field(
+        default="completed", description="how the session ended")
+    message: str = Field(default="", description="what the page says of the outcome")
     completion_url: str | None
     completion_code: str | None = Field(default=None, description="the code the participant "
                                         "submits on the recruitment platform")
@@ -32,9 +36,12 @@ class DoneStage(StageKind):
 
     def view(self, ctx, state, stage, common):
         completion = ctx.protocol.completion
+        outcome = state.get("outcome") or "completed"
+        code, url = completion.of(outcome)
         redirect = (completion.redirect_after_seconds
-                    if completion.url and completion.redirect_after_seconds > 0 else None)
-        return DoneStep(**common, completion_url=completion.url, completion_code=completion.code,
+                    if url and completion.redirect_after_seconds > 0 else None)
+        return DoneStep(**common, outcome=outcome, message=OUTCOMES[outcome],
+                        completion_url=url, completion_code=code,
                         redirect_after_seconds=redirect)
 
     def body_model(self, ctx, state, stage, body):

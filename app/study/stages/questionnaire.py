@@ -1,14 +1,26 @@
-"""A questionnaire page: every item answered on its scale, one record per item."""
+"""A questionnaire page: every item answered as its type asks, one record per item answered.
+
+An attention check's failure is recorded with its answer and counted in the state
+(``attention_failures``); ``screening.screen_out_after`` failures end the session as
+``screened_out``.
+"""
 
 from __future__ import annotations
 
+import json
 from typing import ClassVar, Literal
 
 from pydantic import Field
 
 from app.study.bodies import QuestionnaireAnswers
 from app.study.errors import InvalidError
-from app.study.questionnaires import QuestionnaireError, get_questionnaire, validate_answers
+from app.study.questionnaires import (
+    Item,
+    QuestionnaireError,
+    Value,
+    get_questionnaire,
+    validate_answers,
+)
 from app.study.records import QuestionnaireRecord
 from app.study.stages.base import StageKind, Turn
 from app.study.steps import QuestionnaireView, RolloutView, StepBase
@@ -43,7 +55,8 @@ class QuestionnaireStage(StageKind):
         return QuestionnaireAnswers
 
     def bot_answer(self, step, bot):
-        return {"answers": {item.id: bot.scale_value(item) for item in step.questionnaire.items}}
+        return {"answers": {item.id: bot.item_value(item) for item in step.questionnaire.items
+                            if item.required or item.type != "text"}}
 
     def answer(self, ctx, state, stage, body: QuestionnaireAnswers):
         questionnaire = questionnaire_of(ctx, stage)
@@ -53,9 +66,30 @@ class QuestionnaireStage(StageKind):
             raise InvalidError.at(exc.field, exc.message) from None
         if stage.questionnaire == "format_ratings":
             state["ratings"][stage.format] = dict(values)
-        return Turn([QuestionnaireRecord(
+        items = {item.id: item for item in questionnaire.items}
+        records = [QuestionnaireRecord(
             phase=stage.phase, condition=stage.condition,
             order_position=stage.context.get("position"), format=stage.format,
             timing=stage.context.get("when"), questionnaire=questionnaire.id,
-            instrument=questionnaire.instrument, item=item, value=float(value))
-            for item, value in values.items()])
+            instrument=questionnaire.instrument, item=item_id, **stored(items[item_id], value))
+            for item_id, value in values.items()]
+        failed = sum(1 for r in records if r.attention_failed)
+        if not failed:
+            return Turn(records)
+        state["attention_failures"] = state.get("attention_failures", 0) + failed
+        limit = ctx.protocol.screening.screen_out_after
+        return Turn(records, end="screened_out" if limit is not None and
+                    state["attention_failures"] >= limit else None)
+
+
+def stored(item: Item, value: Value) -> dict[str, object]:
+    """The record's ``value``, ``text`` and ``attention_failed`` of one checked answer."""
+    attention = None if item.attention is None else item.failed_attention(value)
+    if isinstance(value, float):
+        return {"value": value, "attention_failed": attention}
+    if isinstance(value, list):
+        return {"value": float(len(value)), "text": json.dumps(value, ensure_ascii=False)}
+    if item.type == "choice":
+        return {"value": float(item.options.index(value) + 1), "text": value,
+                "attention_failed": attention}
+    return {"value": None, "text": value}
