@@ -77,6 +77,9 @@ TABLES: dict[str, tuple[tuple[str, str, str], ...]] = {
         ("time_on_task_s", "number", "seconds from the first answer (consent) to the last one"),
         ("completed", "boolean", "the participant reached the end of the session (also when "
                                  "withdrawn afterwards)"),
+        ("outcome", "string", "how the session ended, as its done step said (see the codes); "
+                              "empty while it runs"),
+        ("attention_failures", "integer", "attention checks the participant failed"),
     ),
     "questionnaires": (
         *_WHO, _PHASE,
@@ -94,7 +97,13 @@ TABLES: dict[str, tuple[tuple[str, str, str], ...]] = {
                            "identified by instrument and item together)"),
         ("measure", "string", "the measure the item scores (see the codes); the mean of a "
                               "measure's items is its score (raw TLX, RoSAS factors)"),
-        ("value", "number", "the answer on the item's scale"),
+        ("value", "number", "the answer on the item's scale; a choice: its option's number "
+                            "(1 = first); a multi: how many options were ticked; empty for a "
+                            "text"),
+        ("text", "string", "a choice's option, a multi's options (a JSON list) or a text item's "
+                           "text (possibly identifying: see the items); empty otherwise"),
+        ("attention_failed", "boolean", "an attention check: whether the answer was not the "
+                                        "expected one; empty for other items"),
         _STEP,
     ),
     "scores": (
@@ -182,7 +191,12 @@ _STATUS = {"active": "taking part (or not started yet)",
            "withdrawn": "withdrawn: cannot answer; data kept, but left out of the exports and "
                         "the analysis (whatever was answered before) unless they are included "
                         "(include_withdrawn)",
-           "completed": "reached the end of the session"}
+           "completed": "reached the end of the session",
+           "no_consent": "declined consent: nothing but the decline is kept",
+           "screened_out": "failed screening.screen_out_after attention checks; left out of "
+                           "the analysis",
+           "timed_out": "not finished within recruitment.time_limit_minutes; the data so far "
+                        "kept, left out of the analysis"}
 def columns(table: str) -> list[str]:
     return [c for c, _, _ in TABLES[table]]
 
@@ -197,7 +211,8 @@ def questionnaire_items(protocol: Protocol) -> list[dict[str, Any]]:
     out = []
     schedule = protocol.questionnaires
     asked = [(q, {"format": protocol.formats[0]}) for q in protocol.training.after_format]
-    asked += [(q, {}) for q in (*schedule.before_condition, *schedule.after_condition)]
+    asked += [(q, {}) for q in (*schedule.after_consent, *schedule.before_condition,
+                                *schedule.after_condition)]
     asked += [(q, {"conditions": list(protocol.condition_names),
                    "condition_labels": {c: f"<{c}>" for c in protocol.condition_names}})
               for q in schedule.closing]
@@ -212,8 +227,10 @@ def questionnaire_items(protocol: Protocol) -> list[dict[str, Any]]:
             if qid == "format_ratings":
                 text = text.replace(TITLES[protocol.formats[0]], "<format>")
             out.append({"instrument": questionnaire.instrument, "item": item.id, "text": text,
-                        "min": item.min, "max": item.max, "step": item.step,
-                        "anchors": item.anchors,
+                        "type": item.type, "min": item.min, "max": item.max, "step": item.step,
+                        "anchors": item.anchors, "options": list(item.options),
+                        "max_length": item.max_length, "attention": item.attention,
+                        "required": item.required,
                         "measure": item_measure(questionnaire.instrument, item.id)})
     return out
 
@@ -247,6 +264,8 @@ def _codes(protocol: Protocol) -> dict[str, dict[Code, str]]:
         "item": {(i["instrument"], i["item"]): f"{i['text']} ({_scale(i)})" for i in items},
         "measure": {m: MEASURES.get(m, m) for m in measures},
         "status": _STATUS,
+        "outcome": {o: _STATUS[o] for o in ("completed", "no_consent", "screened_out",
+                                            "timed_out")},
         "is_test": {"True": "a test participant (the experimenter's preview); left out unless "
                             "included (include_test)",
                     "False": "a real participant"},
@@ -262,9 +281,30 @@ def _codes(protocol: Protocol) -> dict[str, dict[Code, str]]:
 
 
 def _scale(item: dict[str, Any]) -> str:
-    text = f"{item['min']:g}-{item['max']:g} in steps of {item['step']:g}"
-    if item["anchors"]:
+    """An item's type and what it accepts, its attention check and whether it may identify."""
+    kind = item.get("type", "scale")
+    if kind in ("choice", "multi"):
+        text = (f"{kind}: " if kind == "multi" else "choice: ") + "; ".join(
+            f"{n} = {o}" for n, o in enumerate(item["options"], 1))
+    elif kind == "text":
+        text = (f"text, at most {item['max_length']} characters; free text, possibly "
+                "identifying: read it before sharing the data")
+    elif kind == "number" and (item["min"] is None or item["max"] is None):
+        text = f"number{' (whole)' if item['step'] else ''}" + "".join(
+            f", {w} {item[k]:g}" for w, k in (("min", "min"), ("max", "max"))
+            if item[k] is not None)
+    else:
+        text = f"{item['min']:g}-{item['max']:g} in steps of {item['step']:g}"
+        if kind == "number" and not item["step"]:
+            text = f"{item['min']:g}-{item['max']:g}, any number"
+        if kind != "scale":
+            text = f"{kind}: {text}"
+    if item.get("anchors"):
         text += f"; {item['min']:g} = {item['anchors'][0]}, {item['max']:g} = {item['anchors'][1]}"
+    if item.get("attention") is not None:
+        text += f"; attention check, expected answer {item['attention']}"
+    if item.get("required") is False:
+        text += "; optional"
     return text
 
 

@@ -136,8 +136,18 @@ class StudyExport:
                          "steps_answered": len(answered),
                          "time_on_task_s": seconds_between(answered[0], answered[-1]) if answered
                          else None,
-                         "completed": self._reached_end(p)})
+                         "completed": self._reached_end(p),
+                         "outcome": self._outcome(p),
+                         "attention_failures": int((p.state or {}).get("attention_failures",
+                                                                       0))})
         return _frame("participants", rows)
+
+    def _outcome(self, participant: Participant) -> str | None:
+        """How the session ended (as the done step says it); empty while it runs."""
+        outcome = (participant.state or {}).get("outcome")
+        if outcome is None and self._reached_end(participant):
+            return "completed"  # a session saved before outcomes were kept
+        return outcome
 
     def _reached_end(self, participant: Participant) -> bool:
         """Whether the session got to its done step; a withdrawal afterwards changes the
@@ -145,6 +155,8 @@ class StudyExport:
         if participant.status == "completed":
             return True
         state = participant.state or {}
+        if state.get("outcome") is not None:
+            return state["outcome"] == "completed"
         if "stage" not in state:
             return False
         order = tuple(participant.condition_order)
@@ -168,7 +180,8 @@ class StudyExport:
                          "format": row.format, "timing": row.timing,
                          "questionnaire": row.questionnaire, "instrument": row.instrument,
                          "item": row.item, "measure": item_measure(row.instrument, row.item),
-                         "value": row.value, "step_id": row.step_id})
+                         "value": row.value, "text": row.text,
+                         "attention_failed": row.attention_failed, "step_id": row.step_id})
         return _frame("questionnaires", rows)
 
     @cached_property

@@ -162,6 +162,9 @@ def score_answers(long: pd.DataFrame, tlx_scale: int | None = None) -> pd.DataFr
         every condition with both trust ratings; a TLX page with its pairwise comparisons gives
         ``nasa_tlx`` (raw) and ``nasa_tlx_weighted``.
     """
+    if "text" in long:  # choices, multis and texts are described, not scored
+        long = long[long["text"].isna() | (long["text"] == "")]
+    long = long[long["value"].notna() & (long["instrument"] != "demographics")]
     if long.empty:
         return pd.DataFrame(columns=list(SCORE_COLUMNS))
     long = _normalised(long)

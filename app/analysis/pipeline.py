@@ -31,15 +31,32 @@ def analyze_study(export: StudyExport, posthoc: str = DEFAULT_POSTHOC
         The analysis and the scores it was computed from.
     """
     protocol = export.protocol
-    scores = export.scores
+    scores, ended = without_ended(export.scores, export.participants)
     source = f"study {export.study.id} ({export.study.protocol_name})"
     inclusion = export.inclusion
     analysis = analyze(scores, conditions=protocol.condition_names, formats=protocol.formats,
                        source=source, posthoc=posthoc,
                        include_withdrawn=inclusion.include_withdrawn,
                        include_test=inclusion.include_test, tlx_scale=protocol.tlx.scale,
-                       left_out=export.left_out)
+                       left_out={**export.left_out, **ended})
     return analysis, scores
+
+
+#: Outcomes whose participants the analysis leaves out (their data stay in the exports).
+LEFT_OUT_OUTCOMES = ("screened_out", "timed_out")
+
+
+def without_ended(scores: pd.DataFrame, participants: pd.DataFrame
+                  ) -> tuple[pd.DataFrame, dict[str, list[int]]]:
+    """``scores`` without the participants screened out or timed out, and who those are."""
+    if "outcome" not in participants:
+        return scores, {}
+    left = {o: sorted(int(p) for p in participants.loc[participants["outcome"] == o,
+                                                       "participant"])
+            for o in LEFT_OUT_OUTCOMES}
+    left = {o: ids for o, ids in left.items() if ids}
+    dropped = {p for ids in left.values() for p in ids}
+    return scores[~scores["participant"].isin(dropped)], left
 
 
 def scores_from_csv(path: str | Path) -> tuple[pd.DataFrame, list[str] | None,

@@ -62,7 +62,8 @@ def get_study(session: Session, study_id: int) -> Study:
 
 def add_participants(session: Session, runtime: Runtime, study: Study, count: int = 1,
                      label: str | None = None, external_id: str | None = None,
-                     is_test: bool = False) -> list[Participant]:
+                     is_test: bool = False,
+                     parameters: dict[str, str] | None = None) -> list[Participant]:
     """New participants, each given the least-used condition order (balanced as they join).
 
     Test participants (``is_test``: the experimenter's preview; every participant of a
@@ -90,7 +91,8 @@ def add_participants(session: Session, runtime: Runtime, study: Study, count: in
                                             order_index=index,
                                             condition_order=list(orders[index]), state=state,
                                             now=now(), external_id=external_id, label=label,
-                                            is_test=is_test or study.is_preview))
+                                            is_test=is_test or study.is_preview,
+                                            parameters=parameters))
     session.commit()
     return created
 
@@ -122,9 +124,23 @@ def check_external_id(parameter: str, external_id: str) -> None:
         raise InvalidError.at(parameter, problem, where="query")
 
 
+def kept_parameters(protocol: Any, query: Any) -> dict[str, str]:
+    """The join link's ``recruitment.keep_parameters`` that it carries (each checked as an
+    external ID is)."""
+    kept = {}
+    for name in protocol.recruitment.keep_parameters:
+        value = (query.get(name) or "").strip()
+        if value:
+            check_external_id(name, value)
+            kept[name] = value
+    return kept
+
+
 def join(session: Session, runtime: Runtime, study: Study, external_id: str,
+         parameters: dict[str, str] | None = None,
          before_creating: Callable[[], None] = lambda: None) -> Participant:
-    """The participant of a recruitment-platform ID: created once, resumed afterwards.
+    """The participant of a recruitment-platform ID: created once, resumed afterwards (its
+    kept ``parameters`` are those of the first join).
 
     ``before_creating`` runs only when a participant is about to be created (the route's rate
     limits: resuming is never limited); what it raises stops the creation."""
@@ -133,7 +149,8 @@ def join(session: Session, runtime: Runtime, study: Study, external_id: str,
         return existing
     before_creating()
     try:
-        return add_participants(session, runtime, study, external_id=external_id)[0]
+        return add_participants(session, runtime, study, external_id=external_id,
+                                parameters=parameters)[0]
     except IntegrityError:
         # A concurrent click created it first (unique study_id + external_id): resume that one.
         session.rollback()

@@ -115,9 +115,11 @@ def order_counts(session: Session, study_id: int, n_orders: int,
 def add_participant(session: Session, *, study: Study, token: str, order_index: int,
                     condition_order: list[str], state: Mapping[str, Any], now: datetime,
                     external_id: str | None = None, label: str | None = None,
-                    is_test: bool = False) -> Participant:
+                    is_test: bool = False,
+                    parameters: Mapping[str, str] | None = None) -> Participant:
     study.n_created += 1
     participant = Participant(study_id=study.id, token=token, external_id=external_id,
+                              recruitment_parameters=dict(parameters) if parameters else None,
                               label=label, is_test=is_test, order_index=order_index,
                               condition_order=list(condition_order), state=dict(state),
                               step_id=int(state["step_id"]), created_at=now,

@@ -78,9 +78,10 @@ def join(code: Annotated[str, Path(min_length=1, max_length=32)], request: Reque
             raise InvalidError.at(parameter, f"the recruitment link needs the query parameter "
                                              f"{parameter}", "missing", where="query")
         service.check_external_id(parameter, external_id)
+        kept = service.kept_parameters(runtime.context(study).protocol, request.query_params)
         limits = request.app.state.limits
         participant = service.join(
-            db, runtime, study, external_id,
+            db, runtime, study, external_id, kept,
             before_creating=lambda: limits.admit_participant(client_address(request), study.id))
     except (StudyError, RateLimited) as exc:
         if "text/html" not in request.headers.get("accept", ""):
