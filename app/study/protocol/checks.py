@@ -16,7 +16,7 @@ from pydantic import (
 from app.afs.domains.base import TabularMDP
 from app.afs.domains.grid import GRID_DOMAINS
 from app.study.errors import problem_message
-from app.study.protocol.custom import ITEM_TYPES, CustomQuestionnaire, questionnaire_problems
+from app.study.protocol.custom import ITEM_TYPES, CustomItem, questionnaire_problems
 from app.study.protocol.schema import (
     MAX_PERMUTED_CONDITIONS,
     ConditionSpec,
@@ -56,7 +56,7 @@ def protocol_from_dict(data: Any, source: str = "protocol",
         sections = dict(protocol)
         sections["conditions"] = list(enumerate(protocol.conditions))
     problems.extend(p for p in _cross_checks(sections, base_dir) if p not in problems)
-    problems.extend(_unknown_questionnaires(data, sections))
+    problems.extend(p for p in _check_custom(data) if p not in problems)
     if problems or protocol is None:
         raise ProtocolError(problems, source=source)
     layout = protocol.domain.layout_path(base_dir)
@@ -177,37 +177,42 @@ def _cross_checks(s: Mapping[str, Any], base_dir: str | Path | None) -> list[str
                                   "closing")}
     if "tlx" in s and training is not None and "questionnaires" in s:
         problems.extend(_check_tlx(s["tlx"], schedule))
-    problems.extend(_check_custom(s.get("custom_questionnaires")))
     return problems
 
 
-def _check_custom(custom: list[CustomQuestionnaire] | None) -> list[str]:
-    """The protocol's own questionnaires: ids unique among every questionnaire, each item
-    right."""
+def _check_custom(data: Mapping[str, Any]) -> list[str]:
+    """The protocol's own questionnaires, read from the data as given so that one broken item
+    hides no other's problem: ids unique among every questionnaire, each item that validates
+    on its own checked (``questionnaire_problems``), and every scheduled id known."""
+    raw = data.get("custom_questionnaires")
+    raw = raw if isinstance(raw, list) else []
     problems: list[str] = []
     first: dict[str, int] = {}
-    for i, q in enumerate(custom or []):
-        path = f"custom_questionnaires.{i}"
-        if q.id in PLACEMENT:
-            problems.append(f"{path}.id: {q.id!r} is a shipped questionnaire's id; choose "
-                            "another")
-        elif q.id in first:
-            problems.append(f"{path}.id: duplicate questionnaire id {q.id!r} (also "
-                            f"custom_questionnaires.{first[q.id]})")
-        first.setdefault(q.id, i)
-        problems.extend(questionnaire_problems(q, path))
-    return problems
+    for i, q in enumerate(raw):
+        if not isinstance(q, Mapping):
+            continue
+        path, qid = f"custom_questionnaires.{i}", q.get("id")
+        if isinstance(qid, str):
+            if qid in PLACEMENT:
+                problems.append(f"{path}.id: {qid!r} is a shipped questionnaire's id; choose "
+                                "another")
+            elif qid in first:
+                problems.append(f"{path}.id: duplicate questionnaire id {qid!r} (also "
+                                f"custom_questionnaires.{first[qid]})")
+            first.setdefault(qid, i)
+        items = q.get("items") if isinstance(q.get("items"), list) else []
+        valid = [(j, _try(CustomItem, item)) for j, item in enumerate(items)]
+        problems.extend(questionnaire_problems([(j, it) for j, it in valid if it is not None],
+                                               path))
+    return problems + _unknown_questionnaires(data, [*PLACEMENT, *first])
 
 
-def _unknown_questionnaires(data: Mapping[str, Any], s: Mapping[str, Any]) -> list[str]:
+def _unknown_questionnaires(data: Mapping[str, Any], known: list[str]) -> list[str]:
     """Every scheduled id that names no questionnaire, read from the data as given (so it is
-    reported even where its list has other problems); not checked when the protocol's own
-    questionnaires did not validate (one of theirs would be reported as unknown too)."""
-    if "custom_questionnaires" not in s:
-        return []
-    known = [*PLACEMENT, *(q.id for q in s["custom_questionnaires"])]
-    lists = {"training.after_format": (data.get("training") or {}).get("after_format")
-             if isinstance(data.get("training"), Mapping) else None}
+    reported even where its list has other problems)."""
+    training = data.get("training")
+    lists = {"training.after_format": training.get("after_format")
+             if isinstance(training, Mapping) else None}
     schedule = data.get("questionnaires")
     if isinstance(schedule, Mapping):
         lists |= {f"questionnaires.{slot}": ids for slot, ids in schedule.items()}

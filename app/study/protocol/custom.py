@@ -123,11 +123,12 @@ def item_problems(item: CustomItem, path: str) -> list[str]:
     return problems
 
 
-def questionnaire_problems(q: CustomQuestionnaire, path: str) -> list[str]:
-    """Item ids unique within the questionnaire, then each item's own problems."""
+def questionnaire_problems(items: list[tuple[int, CustomItem]], path: str) -> list[str]:
+    """Item ids unique within a questionnaire (``path``), then each item's own problems;
+    ``items`` are the items that validated, each with its index."""
     problems: list[str] = []
     first: dict[str, int] = {}
-    for i, item in enumerate(q.items):
+    for i, item in items:
         if item.id in first:
             problems.append(f"{path}.items.{i}.id: duplicate item id {item.id!r} (also "
                             f"{path}.items.{first[item.id]})")
