@@ -140,10 +140,24 @@ conditions:
     n_clusters: 3
     description: The proposed AFS, critical states by Alg. 1 and formats by Eq. 4.
 
+# The protocol's own questionnaire: one attention check, asked once at the end. A failed check
+# is recorded (participants.csv: attention_failures); with screening.screen_out_after: 1 it
+# would end the session as screened out.
+custom_questionnaires:
+  - id: attention
+    title: One more question
+    items:
+      - id: check_1
+        type: choice
+        text: To show that you read the questions, choose "Rarely".
+        options: [Never, Rarely, Often, Always]
+        attention: Rarely
+
 questionnaires:
+  after_consent: [demographics]   # age, gender, prior experience with robots
   before_condition: [trust]
   after_condition: [nasa_tlx, rosas, trust, alignment]
-  closing: [closing]
+  closing: [closing, attention]
 
 rollout: true
 

@@ -39,7 +39,8 @@ EVERY_TYPE = {
 
 def _data(**changes) -> dict:
     data = load_protocol("kinova_delivery").model_dump(mode="json")
-    data["custom_questionnaires"] = [copy.deepcopy(EVERY_TYPE)]
+    data["custom_questionnaires"] = [copy.deepcopy(EVERY_TYPE)]  # instead of its own
+    data["questionnaires"]["closing"] = ["closing"]
     data["questionnaires"] = {**data["questionnaires"],
                               "after_consent": ["demographics", "experience"]}
     data.update(changes)

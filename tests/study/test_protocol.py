@@ -74,7 +74,10 @@ def test_kinova_delivery_is_the_papers_study() -> None:
     assert p.preferences.source == "self_report"
     assert p.questionnaires.before_condition == ["trust"]
     assert p.questionnaires.after_condition == ["nasa_tlx", "rosas", "trust", "alignment"]
-    assert p.questionnaires.closing == ["closing"]
+    assert p.questionnaires.closing == ["closing", "attention"]
+    assert p.questionnaires.after_consent == ["demographics"]
+    checks = [i for q in p.custom_questionnaires for i in q.items if i.attention is not None]
+    assert len(checks) == 1
     assert p.counterbalancing.scheme == "latin_square" and len(p.condition_orders()) == 4
     assert p.collect == []
     for page in ("mild", "severe", "fragile"):
