@@ -14,10 +14,19 @@ and ``client_time_ms`` (the time on screen).
 
 from __future__ import annotations
 
+import math
 from datetime import UTC, datetime
-from typing import Annotated, ClassVar, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PlainValidator,
+    ValidationError,
+    WithJsonSchema,
+    model_validator,
+)
 
 from app.afs.answers import (
     Answer,
@@ -32,7 +41,7 @@ from app.afs.formats import option_index
 from app.afs.labels import label_from_name
 from app.afs.query import Query
 from app.study.errors import InvalidError, problems_of
-from app.study.text import text
+from app.study.text import NO_NUL_SCHEMA, check_text, text
 
 #: A day: no step is shown longer than that (a larger value is a client's bug).
 MAX_CLIENT_TIME_MS = 86_400_000.0
@@ -104,10 +113,33 @@ class Decline(_Answer):
     decline: Literal[True]
 
 
+def _answer_value(value: Any) -> float | str | list[str]:
+    """One answer's shape (what fits its item is the stage's check): one message at the item's
+    path, not one per member of a union."""
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        if not math.isfinite(value):
+            raise ValueError("expected a finite number")
+        return float(value)
+    if isinstance(value, str):
+        if len(value) > MAX_TEXT_ANSWER:
+            raise ValueError(f"at most {MAX_TEXT_ANSWER} characters")
+        return check_text(value)
+    if isinstance(value, list) and all(isinstance(v, str) for v in value):
+        if len(value) > MAX_OPTIONS:
+            raise ValueError(f"at most {MAX_OPTIONS} options")
+        return [check_text(v) for v in value]
+    raise ValueError("expected a number, a text or a list of texts")
+
+
+MAX_TEXT_ANSWER = 5000
+MAX_OPTIONS = 30
 #: One item's answer: a number (scales, likert, slider, number), an option's text (choice), a
 #: list of option texts (multi) or a text; each is checked against its item by the stage.
-AnswerValue = (Annotated[float, Field(allow_inf_nan=False)] | text(max_length=5000)
-               | Annotated[list[text(max_length=200)], Field(max_length=30)])
+AnswerValue = Annotated[float | str | list[str], PlainValidator(_answer_value), WithJsonSchema({
+    "anyOf": [{"type": "number"}, {"type": "string", "maxLength": MAX_TEXT_ANSWER,
+                                   **NO_NUL_SCHEMA},
+              {"type": "array", "items": {"type": "string", **NO_NUL_SCHEMA},
+               "maxItems": MAX_OPTIONS}]})]
 
 
 class QuestionnaireAnswers(_Answer):

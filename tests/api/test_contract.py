@@ -59,7 +59,12 @@ def test_bad_query_answers_are_422_naming_the_field_and_change_nothing(client, b
 def test_questionnaire_answers_out_of_range_are_refused(client):
     p = new_participant(client)
     token = p["token"]
-    step = _advance_to(client, token, "questionnaire", make_bot("kinova_delivery"))
+    bot = make_bot("kinova_delivery")
+    step = _advance_to(client, token, "questionnaire", bot)
+    if step["questionnaire"]["id"] == "demographics":  # after consent: on to a rating scale
+        step = client.post(f"/api/session/{token}/step/{step['step_id']}",
+                           json=bot.answer(step)).json()
+        step = _advance_to(client, token, "questionnaire", bot)
     items = step["questionnaire"]["items"]
     answers = {item["id"]: item["min"] for item in items}
     answers[items[0]["id"]] = items[0]["max"] + 1

@@ -223,6 +223,7 @@ class StudyPage {
     this.shortcuts.clear();
     this.selected = null;
     this.updateProgress(step);
+    this.updateTimeLeft(step);
     const render = RENDERERS[step.kind];
     const container = document.createElement("div");
     container.className = `step-body kind-${step.kind}`;
@@ -238,6 +239,15 @@ class StudyPage {
     window.scrollTo(0, 0);
     const title = container.querySelector(".step-title");
     if (title) title.focus({ preventScroll: true });
+  }
+
+  updateTimeLeft(step) { // shown once the session's time limit is near
+    const note = document.getElementById("time-left");
+    const left = step.time_left_seconds;
+    note.hidden = left === null || left === undefined || step.kind === "done";
+    if (!note.hidden) {
+      note.textContent = note.dataset.text.replace("{minutes}", String(Math.ceil(left / 60)));
+    }
   }
 
   updateProgress(step) {

@@ -1,4 +1,5 @@
-// Consent: the protocol's consent text and one button to agree (closing the page declines).
+// Consent: the protocol's consent text, a button to agree and one to decline (which ends the
+// session as "no consent").
 
 import { prose, slot } from "./participant_util.js";
 
@@ -9,5 +10,7 @@ export function renderConsent(ctx, container) {
   const agree = page.querySelector('[data-action="agree"]');
   agree.addEventListener("click", () => ctx.submit({ ack: true }));
   ctx.shortcut("Enter", agree);
+  page.querySelector('[data-action="decline"]').addEventListener("click",
+    () => ctx.submit({ decline: true }));
   container.append(page);
 }

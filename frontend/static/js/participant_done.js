@@ -1,4 +1,5 @@
-// The end: thanks, the recruitment platform's completion code, and its completion link (the
+// The end: how the session ended (the step's words for its outcome), the recruitment
+// platform's completion code, and its completion link (the
 // page follows it by itself after the protocol's delay) when the protocol gives them.
 
 import { slot } from "./participant_util.js";
@@ -6,6 +7,11 @@ import { slot } from "./participant_util.js";
 export function renderDone(ctx, container) {
   const page = ctx.template("tpl-done");
   const { completion_url: url, completion_code: code, redirect_after_seconds: delay } = ctx.step;
+  if (ctx.step.message) slot(page, "message").textContent = ctx.step.message;
+  if (ctx.step.outcome && ctx.step.outcome !== "completed") {
+    const title = slot(page, "title");
+    title.textContent = title.dataset.ended;
+  }
   if (code) {
     slot(page, "code-line").hidden = false;
     slot(page, "code").textContent = code;

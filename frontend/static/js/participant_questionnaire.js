@@ -1,7 +1,10 @@
 // A questionnaire page: the items of the step (NASA-TLX, RoSAS, trust, alignment, format
-// ratings, weighted-TLX pairs, closing ...), each as a row of radio buttons (up to 11 points;
-// two labelled choices for a pair or a yes/no) or a slider (finer scales, e.g. 0-100 in steps of
-// 5). Every item must be answered before the page is sent. What is ticked is kept in the
+// ratings, weighted-TLX pairs, closing, demographics, the protocol's own ...). A scale or likert
+// item is a row of radio buttons (up to 11 points; two labelled choices for a pair or a
+// yes/no), a slider (and a finer scale, e.g. 0-100 in steps of 5) a range input, a choice a
+// list of radio buttons, a multi of checkboxes, a number a number box (the number keyboard on
+// phones), a text a text box with a character counter. Every required item must be answered
+// before the page is sent; an optional one left empty is left out. What is ticked is kept in the
 // browser until the page is sent, so a reload keeps it. The closing comparison shows each
 // session's run again, as a small replaying picture beside that session's questions.
 
@@ -48,7 +51,7 @@ export function renderQuestionnaire(ctx, container) {
   const form = slot(page, "form");
   form.addEventListener("submit", (event) => {
     event.preventDefault();
-    const missing = items.filter((row) => row.value() === null);
+    const missing = items.filter((row) => row.required && row.value() === null);
     items.forEach((row) => row.setError(missing.includes(row) ?
       "Please choose an answer." : null));
     if (missing.length) {
@@ -59,7 +62,8 @@ export function renderQuestionnaire(ctx, container) {
     }
     errors.textContent = "";
     clearDraft(ctx.url, step.step_id);
-    ctx.submit({ answers: Object.fromEntries(items.map((row) => [row.id, row.value()])) });
+    ctx.submit({ answers: Object.fromEntries(items.map((row) => [row.id, row.value()])
+      .filter(([, value]) => value !== null)) });
   });
   container.append(page);
   return {
@@ -110,19 +114,23 @@ function sessionGroups(ctx, step, items, players) {
   return groups;
 }
 
+const TYPED = { choice: renderChoice, multi: renderChoice, number: renderNumber,
+  text: renderText };
+
 function renderItem(item, index, count, onChange) {
   const base = `item-${item.id}`;
+  const prefix = count > 1 ? `${index + 1}. ` : "";
+  if (TYPED[item.type]) return TYPED[item.type](item, prefix, base, onChange);
   const values = points(item);
   const [low, high] = item.anchors || [null, null];
   const fieldset = el("fieldset", { class: "item", id: base,
     "aria-describedby": `${base}-error` });
-  const prefix = count > 1 ? `${index + 1}. ` : "";
   fieldset.append(el("legend", { class: "item-text" }, prefix + item.text));
   const error = el("p", { class: "item-error", id: `${base}-error` });
   let read;
   let focusFirst;
   let set;
-  if (values.length <= MAX_RADIO_POINTS) {
+  if (item.type !== "slider" && values.length <= MAX_RADIO_POINTS) {
     const binary = values.length === 2 && item.anchors;
     const scale = el("div", { class: `scale${binary ? " scale-binary" : ""}${values.length > 9 ?
       " scale-long" : ""}`,
@@ -194,5 +202,85 @@ function renderItem(item, index, count, onChange) {
     else fieldset.removeAttribute("aria-invalid");
   }
   return { id: item.id, element: el("li", {}, fieldset), value: read, setError,
-    focus: focusFirst, set };
+    focus: focusFirst, set, required: item.required !== false };
+}
+
+// The row of a typed item: its fieldset (legend: the question), the error line, and what the
+// rest of the page needs of it.
+function itemRow(item, prefix, base, control, read, set, focus, extra = []) {
+  const fieldset = el("fieldset", { class: `item item-${item.type}`, id: base,
+    "aria-describedby": `${base}-error` });
+  const optional = item.required === false ? " (optional)" : "";
+  const error = el("p", { class: "item-error", id: `${base}-error` });
+  fieldset.append(el("legend", { class: "item-text" }, prefix + item.text + optional), control,
+    ...extra, error);
+  function setError(message) {
+    error.textContent = message || "";
+    fieldset.classList.toggle("is-invalid", Boolean(message));
+    if (message) fieldset.setAttribute("aria-invalid", "true");
+    else fieldset.removeAttribute("aria-invalid");
+  }
+  return { id: item.id, element: el("li", {}, fieldset), value: read, setError, focus, set,
+    required: item.required !== false };
+}
+
+// choice (radio buttons: one option's text) and multi (checkboxes: a list of option texts).
+function renderChoice(item, prefix, base, onChange) {
+  const multi = item.type === "multi";
+  const list = el("div", { class: "options" });
+  item.options.forEach((option, k) => {
+    const input = el("input", { type: multi ? "checkbox" : "radio", name: item.id,
+      value: option, id: `${base}-${k}` });
+    input.addEventListener("change", () => { row.setError(null); onChange(); });
+    list.append(el("label", { class: "option", for: input.id }, input,
+      el("span", {}, option)));
+  });
+  const inputs = () => [...list.querySelectorAll("input")];
+  const read = () => {
+    const ticked = inputs().filter((i) => i.checked).map((i) => i.value);
+    if (multi) return ticked;
+    return ticked.length ? ticked[0] : null;
+  };
+  const set = (value) => {
+    const chosen = multi ? value : [value];
+    for (const input of inputs()) input.checked = chosen.includes(input.value);
+  };
+  const focus = () => (list.querySelector("input:checked") || inputs()[0]).focus();
+  const row = itemRow(item, prefix, base, list, read, set, focus);
+  return row;
+}
+
+function renderNumber(item, prefix, base, onChange) {
+  const whole = item.step === 1;
+  const input = el("input", { type: "number", id: `${base}-input`, class: "number-input",
+    inputmode: whole ? "numeric" : "decimal", step: whole ? "1" : "any" });
+  if (item.min !== null && item.min !== undefined) input.min = String(item.min);
+  if (item.max !== null && item.max !== undefined) input.max = String(item.max);
+  const label = el("label", { for: input.id, class: "visually-hidden" }, item.text);
+  input.addEventListener("input", () => { row.setError(null); onChange(); });
+  const read = () => (input.value.trim() === "" || Number.isNaN(input.valueAsNumber) ? null :
+    input.valueAsNumber);
+  const set = (value) => { input.value = String(value); };
+  const row = itemRow(item, prefix, base, el("div", { class: "number-row" }, label, input),
+    read, set, () => input.focus());
+  return row;
+}
+
+function renderText(item, prefix, base, onChange) {
+  const oneLine = item.lines === 1;
+  const max = item.max_length || 1000;
+  const input = el(oneLine ? "input" : "textarea", { id: `${base}-input`, class: "text-input",
+    maxlength: String(max), "aria-describedby": `${base}-count` });
+  if (oneLine) input.type = "text";
+  else input.rows = item.lines || 4;
+  const label = el("label", { for: input.id, class: "visually-hidden" }, item.text);
+  const counter = el("p", { class: "char-count", id: `${base}-count` });
+  const count = () => { counter.textContent = `${input.value.length} of ${max} characters`; };
+  count();
+  input.addEventListener("input", () => { count(); row.setError(null); onChange(); });
+  const read = () => (input.value.trim() === "" ? null : input.value);
+  const set = (value) => { input.value = String(value); count(); };
+  const row = itemRow(item, prefix, base, el("div", { class: "text-row" }, label, input),
+    read, set, () => input.focus(), [counter]);
+  return row;
 }
