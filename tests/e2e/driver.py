@@ -86,6 +86,27 @@ def _press_or_click(page, keyboard: bool, key: str | None, selector: str) -> Non
     page.keyboard.press("Enter")
 
 
+def fill_item(page, item: dict[str, Any], value: Any) -> None:
+    """Answer one questionnaire item on the page as a person would, by its type."""
+    item_id, kind = item["id"], item.get("type", "scale")
+    if kind in ("number", "text"):
+        page.fill(f"#item-{item_id}-input", value if kind == "text" else _number(value))
+        return
+    if kind in ("choice", "multi"):
+        for option in item["options"]:
+            box = page.locator(f'#step input[name="{item_id}"][value="{option}"]')
+            if option in (value if kind == "multi" else [value]):
+                box.check()
+            elif kind == "multi":
+                box.uncheck()
+        return
+    slider = page.locator(f"#item-{item_id}-range")
+    if slider.count():
+        slider.fill(_number(value))
+    else:
+        page.check(f'#step input[name="{item_id}"][value="{_number(value)}"]')
+
+
 def answer_on_page(page, step: dict[str, Any], body: dict[str, Any],
                    keyboard: bool = False) -> dict[str, Any]:
     """Give ``body`` (a bot's answer to ``step``) through the page and wait for the next step;
@@ -106,12 +127,8 @@ def _give(page, step: dict[str, Any], body: dict[str, Any], keyboard: bool) -> d
     if kind == "questionnaire":
         items = {item["id"]: item for item in step["questionnaire"]["items"]}
         for item_id, value in body["answers"].items():
-            slider = page.locator(f"#item-{item_id}-range")
-            if slider.count():
-                slider.fill(_number(value))
-            else:
-                page.check(f'#step input[name="{item_id}"][value="{_number(value)}"]')
             assert item_id in items
+            fill_item(page, items[item_id], value)
         page.click('#step button[type="submit"]')
         return body
     if kind != "query":

@@ -30,6 +30,8 @@ class QuestionnaireStep(StepBase):
     kind: Literal["questionnaire"] = "questionnaire"
     codebook: ClassVar[str] = "a questionnaire"
     questionnaire: QuestionnaireView
+    after_consent: bool = Field(default=False, description="asked right after consent "
+                                "(questionnaires.after_consent), before the instructions")
     rollouts: dict[str, RolloutView] | None = Field(
         default=None, description="the closing comparison: each condition's run again, by "
                                   "condition name")
@@ -49,7 +51,8 @@ class QuestionnaireStage(StageKind):
         rollouts = ({c: state["results"][c]["rollout"] for c in stage.context["conditions"]
                      if c in state["results"]} if stage.phase == "closing" else None)
         return QuestionnaireStep(**common, questionnaire=QuestionnaireView(
-            **questionnaire_of(ctx, stage).to_dict()), rollouts=rollouts or None)
+            **questionnaire_of(ctx, stage).to_dict()), rollouts=rollouts or None,
+            after_consent=stage.context.get("when") == "after_consent")
 
     def body_model(self, ctx, state, stage, body):
         return QuestionnaireAnswers

@@ -27,7 +27,8 @@ export function renderQuestionnaire(ctx, container) {
   const { step } = ctx;
   const q = step.questionnaire;
   const page = ctx.template("tpl-questionnaire");
-  slot(page, "eyebrow").textContent = step.phase === "training" ? "About the practice" :
+  slot(page, "eyebrow").textContent = step.after_consent ? "Before you start" :
+    step.phase === "training" ? "About the practice" :
     step.phase === "closing" ? "Last questions" : ctx.sessionLabel(step.condition);
   slot(page, "title").textContent = q.title;
   const instructions = slot(page, "instructions");
@@ -208,7 +209,7 @@ function renderItem(item, index, count, onChange) {
 // The row of a typed item: its fieldset (legend: the question), the error line, and what the
 // rest of the page needs of it.
 function itemRow(item, prefix, base, control, read, set, focus, extra = []) {
-  const fieldset = el("fieldset", { class: `item item-${item.type}`, id: base,
+  const fieldset = el("fieldset", { class: `item item-type-${item.type}`, id: base,
     "aria-describedby": `${base}-error` });
   const optional = item.required === false ? " (optional)" : "";
   const error = el("p", { class: "item-error", id: `${base}-error` });
