@@ -44,6 +44,7 @@ from app.analysis.measures import (
     item_measure,
     score_answers,
 )
+from app.analysis.participants_table import provenance, provenance_line
 from app.analysis.wide import wide_table
 from app.db import crud
 from app.db.models import (
@@ -256,9 +257,16 @@ class StudyExport:
         return pd.DataFrame(cb.codebook_rows(self.protocol), columns=list(cb.CODEBOOK_COLUMNS))
 
     def codebook_markdown(self) -> str:
-        return cb.codebook_markdown(self.protocol, title=f"Codebook: study {self.study.id} "
+        text = cb.codebook_markdown(self.protocol, title=f"Codebook: study {self.study.id} "
                                                          f"({self.study.protocol_name})",
                                     inclusion=self.inclusion, left_out=self.left_out)
+        title, rest = text.split("\n", 1)
+        return f"{title}\n\n{provenance_line(self.provenance)}\n{rest}"
+
+    @cached_property
+    def provenance(self) -> dict[str, Any]:
+        """Where this export comes from (one time of export for all its files)."""
+        return provenance(self.study)
 
     # -- writing ----------------------------------------------------------------------------
     def csv(self, name: str) -> str:

@@ -9,6 +9,7 @@ import pandas as pd
 from app.analysis.exports import StudyExport
 from app.analysis.inclusion import Inclusion, filter_frame
 from app.analysis.measures import SCORE_COLUMNS, condition_result_scores, score_answers
+from app.analysis.participants_table import describe_participants, provenance
 from app.analysis.posthoc import DEFAULT_POSTHOC
 from app.analysis.statistics import Analysis, analyze
 
@@ -39,6 +40,8 @@ def analyze_study(export: StudyExport, posthoc: str = DEFAULT_POSTHOC
                        include_withdrawn=inclusion.include_withdrawn,
                        include_test=inclusion.include_test, tlx_scale=protocol.tlx.scale,
                        left_out={**export.left_out, **ended})
+    analysis.participants = describe_participants(export.participants, export.questionnaires)
+    analysis.provenance = provenance(export.study)
     return analysis, scores
 
 

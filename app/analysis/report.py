@@ -17,6 +17,7 @@ import pandas as pd
 from jinja2 import Environment
 from markupsafe import Markup
 
+from app.analysis.participants_table import FLOW, participants_markdown, provenance_line
 from app.analysis.plots import figures
 from app.analysis.posthoc import HOLM, TUKEY
 from app.analysis.statistics import ALPHA, Analysis, Test, apa_anova, format_p
@@ -117,6 +118,23 @@ def _pairs(t: Test) -> str:
 
 
 _HTML = """<h1>{{ title }}</h1>
+{% if analysis.provenance %}<p class="report-meta">{{ provenance_line(analysis.provenance)
+ | replace("`", "") }}</p>{% endif %}
+{% if analysis.participants %}{% set p = analysis.participants %}
+<h2>Participants</h2>
+<table class="report-flow"><thead><tr><th>Flow</th><th>N</th></tr></thead><tbody>
+{% for key, label in flow_rows %}<tr><td>{{ label }}</td><td>{{ p.flow[key] }}</td></tr>
+{% endfor %}</tbody></table>
+<p>Described: the {{ p.n }} participants neither declined, screened out nor timed out.
+{% if p.age %} Age: M = {{ num(p.age.mean) }}{% if p.age.sd is not none %}, SD =
+ {{ num(p.age.sd) }}{% endif %}, range {{ p.age.min|int }}-{{ p.age.max|int }}
+ (n = {{ p.age.n }}).{% endif %}</p>
+{% for item, heading in (("gender", "Gender"), ("robot_experience",
+ "Prior experience with robots")) if p[item] %}
+<table class="report-demographics"><thead><tr><th>{{ heading }}</th><th>n</th><th>%</th></tr>
+</thead><tbody>{% for r in p[item] %}<tr><td>{{ r.answer }}</td><td>{{ r.n }}</td>
+<td>{{ "%.1f"|format(100 * r.share) }}</td></tr>{% endfor %}</tbody></table>
+{% endfor %}{% endif %}
 <p class="report-meta">{{ analysis.n_participants }} participants{% if analysis.source %};
  data: {{ analysis.source }}{% endif %}. {{ analysis.inclusion.describe() }}
 {%- for reason, ids in analysis.left_out.items() %} Left out as {{ reason }}:
@@ -192,7 +210,7 @@ def report_html_body(analysis: Analysis, images: dict[str, str], title: str) -> 
         title=title, analysis=analysis, families=families, family_titles=FAMILY_TITLES,
         method=method_text(analysis), images=images, alpha=ALPHA, fmt=format_p, num=_num,
         ci=_ci, pairs=_pairs, order=_order, order_line=_order_line, detail=_detail,
-        method_names=METHOD_NAMES)
+        method_names=METHOD_NAMES, provenance_line=provenance_line, flow_rows=FLOW)
 
 
 def report_html(analysis: Analysis, pngs: dict[str, bytes], title: str) -> str:
@@ -210,7 +228,13 @@ def report_markdown(analysis: Analysis, title: str, figure_dir: str = "figures")
             + "".join(f" Left out as {reason}: {', '.join(map(str, ids))}."
                       for reason, ids in analysis.left_out.items())
             + "".join(f" Note: {note}." for note in analysis.notes))
-    lines = [f"# {title}", "", meta, "", "## Method", "", method_text(analysis), "",
+    lines = [f"# {title}", ""]
+    if analysis.provenance:
+        lines += [provenance_line(analysis.provenance), ""]
+    lines += [meta, ""]
+    if analysis.participants:
+        lines += participants_markdown(analysis.participants)
+    lines += ["## Method", "", method_text(analysis), "",
              "## Summary", "", "| factor | measure | n | result | post hoc | order effect |",
              "|---|---|---|---|---|---|"]
     lines += [f"| {t.factor} | {t.title} | {t.n} | {t.apa()} | {_pairs(t)} | {_order(t)} |"

@@ -152,6 +152,10 @@ class Analysis:
     inclusion: Inclusion = field(default_factory=Inclusion)
     left_out: dict[str, list[int]] = field(default_factory=dict)  # reason -> participants
     notes: list[str] = field(default_factory=list)
+    #: The participants table (``participants_table.describe_participants``) and where the
+    #: data came from (``participants_table.provenance``), when the analysis has them.
+    participants: dict[str, Any] | None = None
+    provenance: dict[str, Any] | None = None
 
     def family(self, name: str) -> list[Test]:
         return [t for t in self.tests if t.family == name]
@@ -166,7 +170,8 @@ class Analysis:
         return {"source": self.source, "n_participants": self.n_participants, "alpha": ALPHA,
                 "posthoc": self.posthoc, "include_withdrawn": self.inclusion.include_withdrawn,
                 "include_test": self.inclusion.include_test, "left_out": self.left_out,
-                "notes": self.notes, "tests": [t.to_dict() for t in self.tests]}
+                "notes": self.notes, "participants": self.participants,
+                "provenance": self.provenance, "tests": [t.to_dict() for t in self.tests]}
 
 
 def format_p(p: float) -> str:

@@ -157,3 +157,34 @@ def test_a_malformed_decline_is_refused(client, body):
     token = _join(client, study, "p_odd")
     assert _post(client, token, body).status_code == 422
     assert client.get(f"/api/session/{token}/step").json()["kind"] == "consent"
+
+
+def test_the_report_opens_with_the_participants_and_every_export_says_where_it_came_from(
+        client):
+    study = _study(client, recruitment={})
+    _post(client, _join(client, study, "p_no"), {"decline": True})
+    ages = {"p_a": 30, "p_b": 50}
+    for pid, age in ages.items():
+        token = _join(client, study, pid)
+        _post(client, token, {"ack": True})
+        _post(client, token, {"answers": {**DEMOGRAPHICS, "age": age,
+                                          "gender": "Woman" if pid == "p_a" else "Man"}})
+    analysis = client.get(f"/api/studies/{study['id']}/analysis", headers=AUTH)
+    assert analysis.status_code == 200, analysis.text
+    table = analysis.json()["analysis"]["participants"]
+    assert table["flow"] == {"joined": 3, "no_consent": 1, "screened_out": 0, "timed_out": 0,
+                             "running": 2, "completed": 0}
+    assert table["age"]["mean"] == 40 and table["age"]["min"] == 30 and table["age"]["max"] == 50
+    assert table["age"]["sd"] == pytest.approx(14.142, abs=1e-3)
+    assert {r["answer"]: r["share"] for r in table["gender"]} == {"Woman": 0.5, "Man": 0.5}
+    assert table["robot_experience"] == [{"answer": ROBOT_EXPERIENCE[0], "n": 2, "share": 1.0}]
+    provenance = analysis.json()["analysis"]["provenance"]
+    assert isinstance(provenance["seed"], int) and provenance["protocol_version"] is not None
+    assert provenance["package_version"] and provenance["exported_at"]
+    page = client.get(f"/api/studies/{study['id']}/report.html", headers=AUTH).text
+    assert page.index("Participants") < page.index("Method")
+    assert "declined consent" in page and "afs-study" in page
+    codebook = client.get(f"/api/studies/{study['id']}/export/codebook.md", headers=AUTH).text
+    assert "study seed" in codebook.splitlines()[2]
+    assert "possibly identifying" in codebook and "attention check, expected answer Rarely" in \
+        codebook

@@ -8,6 +8,7 @@ the private table of external IDs (``participants_private.csv``) joins the ZIP o
 from __future__ import annotations
 
 import io
+import json
 import zipfile
 from typing import Annotated
 
@@ -56,6 +57,8 @@ def export_all(study: StudyDep, db: SessionDep, who: InclusionDep,
         for name in EXPORT_NAMES:
             archive.writestr(f"study{study.id}/{name}.csv", export.csv(name))
         archive.writestr(f"study{study.id}/codebook.md", export.codebook_markdown())
+        archive.writestr(f"study{study.id}/provenance.json",
+                         json.dumps(export.provenance, indent=2) + "\n")
         if include_private:
             archive.writestr(f"study{study.id}/{PRIVATE_EXPORT}.csv",
                              to_csv(private_participants(export)))
