@@ -23,11 +23,12 @@ def _read(export_dir, name: str) -> pd.DataFrame:
 def _scores_expected(sim) -> int:
     """Rows the score table should have: one per score a questionnaire page gives, the trust
     change per condition with both trust ratings, and four H1 measures per condition result."""
-    per_page = {"nasa_tlx": 1, "rosas": 3, "nasa_tlx_weights": 0}
+    per_page = {"nasa_tlx": 1, "rosas": 3, "nasa_tlx_weights": 0, "demographics": 0}
     n = 0
     for a in sim.answered("questionnaire"):
         q = a["step"]["questionnaire"]
-        n += per_page.get(q["id"], len(q["items"]))
+        numeric = [i for i in q["items"] if i["type"] not in ("choice", "multi", "text")]
+        n += per_page.get(q["id"], len(numeric))  # choices and texts are not scored
     for p in sim.participants:
         trust = {(a["step"]["condition"], a["step"]["progress"]["done"]) for a in p["answered"]
                  if a["step"]["kind"] == "questionnaire"
@@ -53,7 +54,8 @@ def test_every_export_has_one_row_per_observation(simulated_study, export_dir):
     assert tables["wide"]["participant"].is_unique
     assert len(tables["steps"]) == len(sim.answered())
     assert len(tables["responses"]) == len(sim.answered("query"))
-    n_items = sum(len(a["step"]["questionnaire"]["items"]) for a in sim.answered("questionnaire"))
+    # One row per item answered (an optional item left out has none).
+    n_items = sum(len(a["body"]["answers"]) for a in sim.answered("questionnaire"))
     assert len(tables["questionnaires"]) == n_items
     assert len(tables["preference_models"]) == n_participants * len(PROTOCOL_.formats)
     assert len(tables["condition_results"]) == _completed_conditions(sim)
@@ -74,11 +76,18 @@ def test_every_export_has_one_row_per_observation(simulated_study, export_dir):
 def test_the_long_table_holds_every_answer_as_posted(simulated_study, export_dir):
     long = _read(export_dir, "questionnaires")
     got = {(r.participant, r.step_id, r.item): r.value for r in long.itertuples()}
+    texts = {(r.participant, r.step_id, r.item): r.text for r in long.itertuples()}
     for p in simulated_study.participants:
         for a in p["answered"]:
             if a["step"]["kind"] == "questionnaire":
                 for item, value in a["body"]["answers"].items():
-                    assert got[(p["id"], a["step"]["step_id"], item)] == value
+                    key = (p["id"], a["step"]["step_id"], item)
+                    if isinstance(value, str):  # a choice: its text, and its option number
+                        options = next(i["options"] for i in a["step"]["questionnaire"][
+                            "items"] if i["id"] == item)
+                        assert texts[key] == value and got[key] == options.index(value) + 1
+                    else:
+                        assert got[key] == value
     # the columns the paper's analysis needs, typed as pandas reads them
     assert {"participant", "condition", "order_position", "instrument", "item", "value",
             "measure"} <= set(long.columns)
