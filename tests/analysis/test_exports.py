@@ -164,7 +164,10 @@ def test_the_api_serves_the_same_exports(simulated_study, export_dir):
         assert response.headers["content-type"].startswith("text/csv")
         assert response.text == (export_dir / f"{name}.csv").read_text(), name
     markdown = client.get(f"/api/studies/{study_id}/export/codebook.md", headers=AUTH)
-    assert markdown.text == (export_dir / "codebook.md").read_text()
+    served, written = (text.splitlines() for text in (markdown.text,
+                                                      (export_dir / "codebook.md").read_text()))
+    assert "exported" in served[2] and "exported" in written[2]  # the provenance line
+    assert served[:2] + served[3:] == written[:2] + written[3:]  # the same but its time
     archive = client.get(f"/api/studies/{study_id}/exports.zip", headers=AUTH)
     import zipfile
 
