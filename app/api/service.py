@@ -25,7 +25,14 @@ from app.db import crud
 from app.db.models import Participant, Study
 from app.study.counterbalance import assign_order
 from app.study.errors import ConflictError, InvalidError, NotAllowedError, NotFoundError
-from app.study.machine import Outcome, answer_step, current_step, new_session
+from app.study.machine import (
+    Outcome,
+    answer_step,
+    current_step,
+    new_session,
+    seconds_left,
+    time_out,
+)
 from app.study.stages import Step
 from app.study.text import problem_in_text
 
@@ -55,7 +62,8 @@ def get_study(session: Session, study_id: int) -> Study:
 
 def add_participants(session: Session, runtime: Runtime, study: Study, count: int = 1,
                      label: str | None = None, external_id: str | None = None,
-                     is_test: bool = False) -> list[Participant]:
+                     is_test: bool = False,
+                     parameters: dict[str, str] | None = None) -> list[Participant]:
     """New participants, each given the least-used condition order (balanced as they join).
 
     Test participants (``is_test``: the experimenter's preview; every participant of a
@@ -83,7 +91,8 @@ def add_participants(session: Session, runtime: Runtime, study: Study, count: in
                                             order_index=index,
                                             condition_order=list(orders[index]), state=state,
                                             now=now(), external_id=external_id, label=label,
-                                            is_test=is_test or study.is_preview))
+                                            is_test=is_test or study.is_preview,
+                                            parameters=parameters))
     session.commit()
     return created
 
@@ -115,9 +124,23 @@ def check_external_id(parameter: str, external_id: str) -> None:
         raise InvalidError.at(parameter, problem, where="query")
 
 
+def kept_parameters(protocol: Any, query: Any) -> dict[str, str]:
+    """The join link's ``recruitment.keep_parameters`` that it carries (each checked as an
+    external ID is)."""
+    kept = {}
+    for name in protocol.recruitment.keep_parameters:
+        value = (query.get(name) or "").strip()
+        if value:
+            check_external_id(name, value)
+            kept[name] = value
+    return kept
+
+
 def join(session: Session, runtime: Runtime, study: Study, external_id: str,
+         parameters: dict[str, str] | None = None,
          before_creating: Callable[[], None] = lambda: None) -> Participant:
-    """The participant of a recruitment-platform ID: created once, resumed afterwards.
+    """The participant of a recruitment-platform ID: created once, resumed afterwards (its
+    kept ``parameters`` are those of the first join).
 
     ``before_creating`` runs only when a participant is about to be created (the route's rate
     limits: resuming is never limited); what it raises stops the creation."""
@@ -126,7 +149,8 @@ def join(session: Session, runtime: Runtime, study: Study, external_id: str,
         return existing
     before_creating()
     try:
-        return add_participants(session, runtime, study, external_id=external_id)[0]
+        return add_participants(session, runtime, study, external_id=external_id,
+                                parameters=parameters)[0]
     except IntegrityError:
         # A concurrent click created it first (unique study_id + external_id): resume that one.
         session.rollback()
@@ -212,10 +236,39 @@ def _can_answer(participant: Participant) -> None:
         raise NotAllowedError(message)
 
 
+#: The time left is shown on each step once it is this short (seconds).
+SHOW_TIME_LEFT_BELOW = 10 * 60
+
+
 def get_step(session: Session, runtime: Runtime, token: str) -> Step:
     participant = _participant(session, token)
     _can_answer(participant)
-    return current_step(runtime.participant_context(participant), participant.state)
+    ctx = runtime.participant_context(participant)
+    left = seconds_left(ctx, participant.state, now())
+    if left is not None and left <= 0:
+        session.rollback()
+        with runtime.participant_lock(token):
+            participant = _participant(session, token, lock=True)
+            _time_out(session, runtime, participant)
+    return _with_time_left(ctx, participant.state, current_step(ctx, participant.state))
+
+
+def _time_out(session: Session, runtime: Runtime, participant: Participant) -> bool:
+    """End a session past its time limit as timed out (committed); whether it did."""
+    stamp = now()
+    state = time_out(runtime.participant_context(participant), participant.state, stamp)
+    if state is None:
+        return False
+    crud.save_answer(session, participant=participant, state=state, records=[], now=stamp,
+                     ended="timed_out")
+    return True
+
+
+def _with_time_left(ctx: Any, state: Any, step: Step) -> Step:
+    left = seconds_left(ctx, state, now())
+    if left is None or left > SHOW_TIME_LEFT_BELOW:
+        return step
+    return step.model_copy(update={"time_left_seconds": max(0.0, round(left))})
 
 
 def post_step(session: Session, runtime: Runtime, token: str, step_id: int,
@@ -227,6 +280,8 @@ def post_step(session: Session, runtime: Runtime, token: str, step_id: int,
         participant = _participant(session, token, lock=True)
         _can_answer(participant)
         ctx = runtime.participant_context(participant)
+        if _time_out(session, runtime, participant):
+            return Outcome(participant.state, current_step(ctx, participant.state))
         stamp = now()
         outcome = answer_step(ctx, participant.state, step_id, body, stamp.isoformat(),
                               sent_at=lambda: now().isoformat())
@@ -235,5 +290,7 @@ def post_step(session: Session, runtime: Runtime, token: str, step_id: int,
             return outcome
         crud.save_answer(session, participant=participant, state=outcome.state,
                          records=outcome.records, now=stamp,
-                         completed=outcome.step.kind == "done")
+                         ended=outcome.state.get("outcome") if outcome.step.kind == "done"
+                         else None)
+        outcome.step = _with_time_left(ctx, outcome.state, outcome.step)
         return outcome

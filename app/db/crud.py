@@ -121,9 +121,11 @@ def order_counts(session: Session, study_id: int, n_orders: int,
 def add_participant(session: Session, *, study: Study, token: str, order_index: int,
                     condition_order: list[str], state: Mapping[str, Any], now: datetime,
                     external_id: str | None = None, label: str | None = None,
-                    is_test: bool = False) -> Participant:
+                    is_test: bool = False,
+                    parameters: Mapping[str, str] | None = None) -> Participant:
     study.n_created += 1
     participant = Participant(study_id=study.id, token=token, external_id=external_id,
+                              recruitment_parameters=dict(parameters) if parameters else None,
                               label=label, is_test=is_test, order_index=order_index,
                               condition_order=list(condition_order), state=dict(state),
                               step_id=int(state["step_id"]), created_at=now,
@@ -150,13 +152,14 @@ def get_participant(session: Session, token: str) -> Participant | None:
 
 
 def save_answer(session: Session, *, participant: Participant, state: Mapping[str, Any],
-                records: Iterable[Record], now: datetime, completed: bool) -> None:
-    """Store the new session state and every record of one answer, in one transaction."""
+                records: Iterable[Record], now: datetime, ended: str | None = None) -> None:
+    """Store the new session state and every record of one answer, in one transaction;
+    ``ended``: the session has ended with this outcome, which becomes its status."""
     participant.state = dict(state)
     participant.step_id = int(state["step_id"])
     participant.last_activity_at = now
-    if completed:
-        participant.status = "completed"
+    if ended is not None:
+        participant.status = ended
     step_id = int(state["step_id"]) - 1
     by_table: dict[type, list[dict[str, Any]]] = {}
     for record in records:
@@ -187,7 +190,7 @@ def _response_row(r: ResponseRecord, step_id: int) -> dict[str, Any]:
 def _questionnaire_row(r: QuestionnaireRecord, step_id: int) -> dict[str, Any]:
     return {"step_id": step_id, "format": r.format, "timing": r.timing,
             "questionnaire": r.questionnaire, "instrument": r.instrument, "item": r.item,
-            "value": r.value}
+            "value": r.value, "text": r.text, "attention_failed": r.attention_failed}
 
 
 def _preference_row(r: PreferenceRecord, step_id: int) -> dict[str, Any]:
