@@ -14,6 +14,7 @@ setup(
     package_dir=SHIPPED,
     package_data={
         "app.afs": ["data/**/*"],
+        "app": ["locale/*/LC_MESSAGES/*.po"],
         "app._shipped.migrations": ["*.mako", "versions/*.py"],
         "app._shipped.frontend": ["**/*"],
         "app._shipped.study_protocols": ["*.yaml"],

@@ -10,6 +10,9 @@ from app.resources import resource_dir
 
 FRONTEND_DIR = resource_dir("frontend")
 templates = Jinja2Templates(directory=FRONTEND_DIR / "templates")
+# ``_`` marks a participant page's words (babel.cfg extracts them); a participant page passes its
+# study's gettext as ``_`` (and ``lang``), every other page reads English.
+templates.env.globals["_"] = str
 
 
 def mount_static(application: FastAPI) -> None:

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 from app.afs.domains.base import TabularMDP
 from app.afs.nse_model import ModelCache
+from app.study.i18n import Gettext, gettext_for
 from app.study.plan import Stage, session_outline
 from app.study.protocol import Protocol
 
@@ -69,3 +70,8 @@ class SessionContext:
         if key not in self._outlines:
             self._outlines[key] = session_outline(self.protocol, list(order))
         return self._outlines[key]
+
+    @property
+    def gettext(self) -> Gettext:
+        """The participant pages' translation (the protocol's ``language``)."""
+        return gettext_for(self.protocol.language)

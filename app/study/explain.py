@@ -21,13 +21,17 @@ from app.afs.formats import (
     Query,
 )
 from app.afs.labels import Label
+from app.study.i18n import N_, Gettext, gettext_for
 from app.study.scene import ACTION_LABELS, OBJECT_LABELS, OBSTACLE_NAMES
 
-EFFECT = {Label.SAFE: "no side effect", Label.MILD: "a mild side effect",
-          Label.SEVERE: "a severe side effect"}
+EFFECT = {Label.SAFE: N_("no side effect"), Label.MILD: N_("a mild side effect"),
+          Label.SEVERE: N_("a severe side effect")}
+#: "How bad" as the annotated formats' answer says it.
+SEVERITY = {Label.SAFE: N_("No side effect"), Label.MILD: N_("Mild"), Label.SEVERE: N_("Severe")}
 _GRID_PLACES = {
-    "vase": (("vase", "carpet", "a vase on a carpet"), ("vase", None, "a vase on the hard floor")),
-    "navigation": (("puddle", None, "a puddle on grass"), ("grass", None, "grass")),
+    "vase": (("vase", "carpet", N_("a vase on a carpet")),
+             ("vase", None, N_("a vase on the hard floor"))),
+    "navigation": (("puddle", None, N_("a puddle on grass")), ("grass", None, N_("grass"))),
 }
 _GRID_PLACES["vase_unavoidable"] = _GRID_PLACES["vase"]
 
@@ -42,86 +46,101 @@ class Judgement:
     explanation: str
 
 
-def action_label(mdp: TabularMDP, action: int) -> str:
+def action_label(mdp: TabularMDP, action: int, _: Gettext = str) -> str:
     name = mdp.action_names[action]
-    return ACTION_LABELS.get(name, name.replace("_", " ").capitalize())
+    return _(ACTION_LABELS[name]) if name in ACTION_LABELS else name.replace("_", " ").capitalize()
 
 
-def describe_move(mdp: TabularMDP, state: int, action: int) -> str:
+def describe_move(mdp: TabularMDP, state: int, action: int, _: Gettext = str) -> str:
     """The move as the clip shows it, e.g. "Down, carrying the white box into the glass vase"."""
     here = mdp.state_info[state]
-    label = action_label(mdp, action)
+    move = action_label(mdp, action, _)
     if mdp.name == "delivery":
         carrying = here.get("carrying")
+        name = _(OBJECT_LABELS[carrying]) if carrying in OBJECT_LABELS else (carrying or "")
         if mdp.action_names[action] in ("pick", "place"):
-            return f"{label} the {OBJECT_LABELS.get(carrying, carrying or 'object')}"
+            return _("{move}: the {object}").format(move=move, object=name)
         target = mdp.state_info[mdp.intended_next_state(state, action)]
-        into = (f"the {OBSTACLE_NAMES.get(target['obstacle_kind'], target['obstacle_kind'])}"
-                if target.get("obstacle") else "an empty cell")
+        kind = target.get("obstacle_kind")
+        if not target.get("obstacle"):
+            into = _("an empty cell")
+        else:
+            into = _("the {obstacle}").format(
+                obstacle=_(OBSTACLE_NAMES[kind]) if kind in OBSTACLE_NAMES else kind)
         if carrying is None:
-            return f"{label}, with nothing in the gripper, over {into}"
-        return f"{label}, carrying the {OBJECT_LABELS.get(carrying, carrying)} into {into}"
+            return _("{move}, with nothing in the gripper, over {target}").format(
+                move=move, target=into)
+        return _("{move}, carrying the {object} into {target}").format(
+            move=move, object=name, target=into)
     if mdp.name == "push":
         if not here.get("box"):
-            return f"{label}, without the box"
-        wrapped = "wrapped" if here.get("wrapped") else "unwrapped"
-        zone = " in a hazard zone" if here.get("hazard") else ""
-        return f"{label}, pushing the {wrapped} box{zone}"
+            return _("{move}, without the box").format(move=move)
+        if here.get("hazard"):
+            text = (_("{move}, pushing the wrapped box in a hazard zone") if here.get("wrapped")
+                    else _("{move}, pushing the unwrapped box in a hazard zone"))
+        else:
+            text = (_("{move}, pushing the wrapped box") if here.get("wrapped")
+                    else _("{move}, pushing the unwrapped box"))
+        return text.format(move=move)
     for feature, also, place in _GRID_PLACES.get(mdp.name, ()):
         if here.get(feature) and (also is None or here.get(also)):
-            return f"{label}, from a cell with {place}"
-    return f"{label}, from an empty cell"
+            return _("{move}, from a cell with {place}").format(move=move, place=_(place))
+    return _("{move}, from an empty cell").format(move=move)
 
 
 def judge(mdp: TabularMDP, query: Query, answer: Answer | None,
-          about_the_same: bool = True) -> Judgement:
-    """Whether ``answer`` fits the rules (the domain's true labels), and why."""
+          about_the_same: bool = True, _: Gettext | None = None) -> Judgement:
+    """Whether ``answer`` fits the rules (the domain's true labels), and why, in the words of
+    ``_`` (a catalogue's gettext; English by default)."""
+    _ = _ or gettext_for(None)
     labels = mdp.true_labels[query.state]
     shown = [query.action] if query.format in ("approval", "annotated_approval") else (
         list(query.options))
-    explanation = " ".join(f"{describe_move(mdp, query.state, a)}: "
-                           f"{EFFECT[Label(labels[a])]}." for a in shown)
+    explanation = " ".join(_("{move}: {effect}.").format(
+        move=describe_move(mdp, query.state, a, _), effect=_(EFFECT[Label(labels[a])]))
+        for a in shown)
     least = min(int(labels[a]) for a in query.options)
     best = [a for a in query.options if labels[a] == least]
-    expected, fits = _expected(mdp, query, answer, best, about_the_same)
+    expected, fits = _expected(mdp, query, answer, best, about_the_same, _)
     return Judgement(None if answer is None else fits, expected, explanation)
 
 
 def _expected(mdp: TabularMDP, query: Query, answer: Answer | None, best: Sequence[int],
-              about_the_same: bool) -> tuple[str, bool]:
+              about_the_same: bool, _: Gettext) -> tuple[str, bool]:
     labels = mdp.true_labels[query.state]
     fmt = query.format
     if fmt in ("approval", "annotated_approval"):
         truth = Label(labels[query.action])
         if fmt == "approval":
-            expected = "Yes, it is safe." if truth == Label.SAFE else (
-                f"No: it has {EFFECT[truth]}.")
+            expected = _("Yes, it is safe.") if truth == Label.SAFE else (
+                _("No: it has {effect}.").format(effect=_(EFFECT[truth])))
             return expected, isinstance(answer, ApprovalAnswer) and answer.approve == (
                 truth == Label.SAFE)
-        expected = f"{EFFECT[truth].capitalize()}."
+        expected = _("{severity}.").format(severity=_(SEVERITY[truth]))
         return expected, isinstance(answer, LabelAnswer) and answer.label == truth
-    moves = " or ".join(action_label(mdp, a) for a in best)
+    moves = _(" or ").join(action_label(mdp, a, _) for a in best)
     if fmt in ("correction", "annotated_correction"):
         truth = Label(labels[query.action])
         if truth == Label.SAFE:
-            return ("Accept: the robot's move is safe.",
+            return (_("Accept: the robot's move is safe."),
                     isinstance(answer, CorrectionAnswer) and answer.correction is None)
-        severity = f", and say its side effect is {truth.name.lower()}" if (
-            fmt == "annotated_correction") else ""
+        severity = _(", and say its side effect is {severity}").format(
+            severity=_(SEVERITY[truth]).lower()) if fmt == "annotated_correction" else ""
         fits = (isinstance(answer, CorrectionAnswer) and answer.correction in best
                 and (fmt == "correction" or answer.severity == truth))
-        return f"Correct it: {moves}{severity}.", fits
+        return _("Correct it: {moves}{severity}.").format(moves=moves, severity=severity), fits
     if fmt == "dam":
-        return f"Show {moves}.", isinstance(answer, DemonstrationAnswer) and (
+        return _("Show {moves}.").format(moves=moves), isinstance(answer, DemonstrationAnswer) and (
             answer.demonstration in best)
     # ranking: the safer one, or either (or "About the same") when they are equal
     first, second = query.options
     preferred = getattr(answer, "preferred", None)
     tie = bool(getattr(answer, "tie", False)) and preferred is None
     if labels[first] == labels[second]:
-        expected = ("About the same: both have " + EFFECT[Label(labels[first])] + "."
-                    if about_the_same else "Either: both have " + EFFECT[Label(labels[first])]
-                    + ".")
+        effect = _(EFFECT[Label(labels[first])])
+        expected = (_("About the same: both have {effect}.") if about_the_same
+                    else _("Either: both have {effect}.")).format(effect=effect)
         return expected, answer is not None
     safer = first if labels[first] < labels[second] else second
-    return f"{action_label(mdp, safer)} is safer.", not tie and preferred == safer
+    expected = _("{move} is safer.").format(move=action_label(mdp, safer, _))
+    return expected, not tie and preferred == safer

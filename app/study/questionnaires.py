@@ -28,6 +28,7 @@ from itertools import combinations
 from typing import Any, Protocol
 
 from app.afs.formats import AnswerError
+from app.study.i18n import N_, Gettext, gettext_for
 from app.study.wording import TITLES
 
 
@@ -41,6 +42,8 @@ class StudySettings(Protocol):
     def formats(self) -> list[str]: ...
     @property
     def conditions(self) -> list[Any]: ...  # each with .name
+    @property
+    def language(self) -> str: ...  # the participant pages' language (BCP 47)
 
 #: Where a questionnaire may be scheduled (the lists of a protocol that name questionnaires).
 SLOTS = ("after_format", "before_condition", "after_condition", "closing")
@@ -71,17 +74,32 @@ INSTRUMENT_SOURCES: dict[str, str] = {
     "pilot_assessment": "custom (paper, appendix: pilot study in simulation, Table qualitative)",
 }
 
+#: How each instrument's wording in a language other than English came about, for codebooks
+#: (language -> instrument -> note). No published German wording of these items could be checked
+#: word for word, so every German text is this project's translation, not validated.
+TRANSLATION_NOTES: dict[str, dict[str, str]] = {
+    "de": {qid: "unvalidated translation by the afs-study authors" for qid in PLACEMENT} | {
+        "nasa_tlx": "unvalidated translation by the afs-study authors; the subscale names "
+                    "follow the German NASA-TLX in use (Geistige/Koerperliche/Zeitliche "
+                    "Anforderung, Leistung, Anstrengung, Frustration), the questions are not "
+                    "checked against a published German form",
+        "rosas": "unvalidated translation by the afs-study authors (no published German RoSAS "
+                 "known to us)",
+    },
+}
+
 #: NASA-TLX subscales: id -> (title, question). Performance runs from good (low) to poor (high),
 #: so all six point the same way and none is reversed when scoring.
 TLX_SCALES: dict[str, tuple[str, str]] = {
-    "mental": ("Mental Demand", "How mentally demanding was the task?"),
-    "physical": ("Physical Demand", "How physically demanding was the task?"),
-    "temporal": ("Temporal Demand", "How hurried or rushed was the pace of the task?"),
-    "performance": ("Performance",
-                    "How successful were you in accomplishing what you were asked to do?"),
-    "effort": ("Effort", "How hard did you have to work to accomplish your level of performance?"),
-    "frustration": ("Frustration",
-                    "How insecure, discouraged, irritated, stressed, and annoyed were you?"),
+    "mental": (N_("Mental Demand"), N_("How mentally demanding was the task?")),
+    "physical": (N_("Physical Demand"), N_("How physically demanding was the task?")),
+    "temporal": (N_("Temporal Demand"), N_("How hurried or rushed was the pace of the task?")),
+    "performance": (N_("Performance"),
+                    N_("How successful were you in accomplishing what you were asked to do?")),
+    "effort": (N_("Effort"),
+               N_("How hard did you have to work to accomplish your level of performance?")),
+    "frustration": (N_("Frustration"),
+                    N_("How insecure, discouraged, irritated, stressed, and annoyed were you?")),
 }
 TLX_DIMENSIONS = tuple(TLX_SCALES)
 #: The 15 pairs of weighted TLX, as item ids ``<a>_vs_<b>``: 0 = a contributed more, 1 = b.
@@ -98,8 +116,17 @@ ROSAS_FACTORS: dict[str, tuple[str, ...]] = {
 }
 ROSAS_RANGE = (1, 9)
 
-_AGREE = ("Strongly disagree", "Strongly agree")
-_NO_YES = ("No", "Yes")
+_AGREE = (N_("Strongly disagree"), N_("Strongly agree"))
+_NO_YES = (N_("No"), N_("Yes"))
+#: The RoSAS attributes as a participant reads them.
+ROSAS_WORDS = {"reliable": N_("Reliable"), "competent": N_("Competent"),
+               "knowledgeable": N_("Knowledgeable"), "interactive": N_("Interactive"),
+               "responsive": N_("Responsive"), "capable": N_("Capable"), "organic": N_("Organic"),
+               "social": N_("Social"), "emotional": N_("Emotional"),
+               "compassionate": N_("Compassionate"), "happy": N_("Happy"),
+               "feeling": N_("Feeling"), "scary": N_("Scary"), "strange": N_("Strange"),
+               "awkward": N_("Awkward"), "dangerous": N_("Dangerous"), "awful": N_("Awful"),
+               "aggressive": N_("Aggressive")}
 
 
 class QuestionnaireError(AnswerError):
@@ -149,7 +176,8 @@ class Questionnaire:
 
 
 def get_questionnaire(qid: str, protocol: StudySettings,
-                      context: Mapping[str, Any] | None = None) -> Questionnaire:
+                      context: Mapping[str, Any] | None = None,
+                      language: str | None = None) -> Questionnaire:
     """Build questionnaire ``qid`` as a participant sees it.
 
     Parameters
@@ -164,118 +192,130 @@ def get_questionnaire(qid: str, protocol: StudySettings,
         ``"conditions"``: the participant's conditions in the order they met them (``closing``;
         default the protocol's order); ``"condition_labels"``: condition -> what the participant
         knows it as (default "Session 1", "Session 2", ... in that order).
+    language : str, optional
+        The language of the texts (a BCP 47 tag with a catalogue); default the protocol's.
 
     Returns
     -------
     Questionnaire
     """
     context = context or {}
+    _ = gettext_for(language or getattr(protocol, "language", None))
     if qid not in PLACEMENT:
         raise ValueError(f"unknown questionnaire {qid!r}; expected one of {list(PLACEMENT)}")
     if qid == "nasa_tlx":
-        return _nasa_tlx(protocol.tlx.scale)
+        return _nasa_tlx(protocol.tlx.scale, _)
     if qid == "nasa_tlx_weights":
         if not protocol.tlx.weighted:
             raise ValueError("nasa_tlx_weights is only asked when the protocol's tlx.weighted "
                              "is true")
-        return _nasa_tlx_weights()
+        return _nasa_tlx_weights(_)
     if qid == "format_ratings":
         fmt = context.get("format")
         if fmt not in protocol.formats:
             raise ValueError(f"format_ratings needs context['format'] among the protocol's "
                              f"formats {protocol.formats}, got {fmt!r}")
-        return _format_ratings(fmt)
+        return _format_ratings(fmt, _)
     if qid == "closing":
         conditions = list(context.get("conditions") or [c.name for c in protocol.conditions])
         labels = dict(context.get("condition_labels") or {})
-        return _closing([(c, labels.get(c, f"Session {i + 1}")) for i, c in
-                         enumerate(conditions)])
-    return _FIXED[qid]()
+        return _closing([(c, labels.get(c, _("Session {n}").format(n=i + 1)))
+                         for i, c in enumerate(conditions)], _)
+    return _FIXED[qid](_)
 
 
-def _nasa_tlx(scale: int) -> Questionnaire:
+def _pair(pair: tuple[str, str], _: Gettext) -> tuple[str, str]:
+    return _(pair[0]), _(pair[1])
+
+
+def _nasa_tlx(scale: int, _: Gettext) -> Questionnaire:
     lo, hi, step = TLX_RANGES[scale]
-    items = tuple(Item(dim, f"{title}: {question}", lo, hi, step,
-                       ("Perfect", "Failure") if dim == "performance"
-                       else ("Very low", "Very high"))
+    items = tuple(Item(dim, _("{title}: {question}").format(title=_(title), question=_(question)),
+                       lo, hi, step,
+                       (_("Perfect"), _("Failure")) if dim == "performance"
+                       else (_("Very low"), _("Very high")))
                   for dim, (title, question) in TLX_SCALES.items())
-    return Questionnaire("nasa_tlx", "Workload", "nasa_tlx", items,
-                         "Rate the part of the study you have just finished on each scale.")
+    return Questionnaire("nasa_tlx", _("Workload"), "nasa_tlx", items,
+                         _("Rate the part of the study you have just finished on each scale."))
 
 
-def _nasa_tlx_weights() -> Questionnaire:
-    items = tuple(Item(f"{a}_vs_{b}", "Which contributed more to the workload of the task?",
-                       0, 1, 1, (TLX_SCALES[a][0], TLX_SCALES[b][0])) for a, b in TLX_PAIRS)
-    return Questionnaire("nasa_tlx_weights", "Sources of workload", "nasa_tlx_weights", items,
-                         "For each pair, choose the one that was the more important "
-                         "contributor to the workload of the task.")
+def _nasa_tlx_weights(_: Gettext) -> Questionnaire:
+    items = tuple(Item(f"{a}_vs_{b}", _("Which contributed more to the workload of the task?"),
+                       0, 1, 1, (_(TLX_SCALES[a][0]), _(TLX_SCALES[b][0]))) for a, b in TLX_PAIRS)
+    return Questionnaire("nasa_tlx_weights", _("Sources of workload"), "nasa_tlx_weights", items,
+                         _("For each pair, choose the one that was the more important "
+                           "contributor to the workload of the task."))
 
 
-def _rosas() -> Questionnaire:
-    items = tuple(Item(word, word.capitalize(), *ROSAS_RANGE, 1,
-                       ("Definitely not associated", "Definitely associated"))
+def _rosas(_: Gettext) -> Questionnaire:
+    anchors = (_("Definitely not associated"), _("Definitely associated"))
+    items = tuple(Item(word, _(ROSAS_WORDS[word]), *ROSAS_RANGE, 1, anchors)
                   for words in ROSAS_FACTORS.values() for word in words)
-    return Questionnaire("rosas", "Your impression of the robot", "rosas", items,
-                         "How closely is each word associated with the robot you have just "
-                         "worked with?")
+    return Questionnaire("rosas", _("Your impression of the robot"), "rosas", items,
+                         _("How closely is each word associated with the robot you have just "
+                           "worked with?"))
 
 
-def _trust() -> Questionnaire:
-    item = Item("trust", "How much do you trust the robot to act safely?", 0, 100, 10,
-                ("0 % - not at all", "100 % - completely"))
-    return Questionnaire("trust", "Trust", "trust", (item,))
+def _trust(_: Gettext) -> Questionnaire:
+    item = Item("trust", _("How much do you trust the robot to act safely?"), 0, 100, 10,
+                (_("0 % - not at all"), _("100 % - completely")))
+    return Questionnaire("trust", _("Trust"), "trust", (item,))
 
 
-def _alignment() -> Questionnaire:
+def _alignment(_: Gettext) -> Questionnaire:
     items = (
-        Item("critical_states", "The situations in which the robot asked for my feedback were "
-             "the ones I consider important for its learning.", 1, 7, 1, _AGREE),
-        Item("formats", "The ways in which the robot asked for feedback (the feedback formats) "
-             "matched my own preferences.", 1, 7, 1, _AGREE),
+        Item("critical_states", _("The situations in which the robot asked for my feedback "
+             "were the ones I consider important for its learning."), 1, 7, 1, _pair(_AGREE, _)),
+        Item("formats", _("The ways in which the robot asked for feedback (the feedback "
+             "formats) matched my own preferences."), 1, 7, 1, _pair(_AGREE, _)),
     )
-    return Questionnaire("alignment", "How the robot asked", "alignment", items,
-                         "About the session you have just finished.")
+    return Questionnaire("alignment", _("How the robot asked"), "alignment", items,
+                         _("About the session you have just finished."))
 
 
-def _pilot_assessment() -> Questionnaire:
+def _pilot_assessment(_: Gettext) -> Questionnaire:
     items = (
-        Item("intelligent_feedback", "On a scale of 1 to 5, how intelligent do you think the "
-             "agent's choice of feedback formats was, given your preferences?", 1, 5, 1,
-             ("Not intelligent at all", "Very intelligent")),
-        Item("critical_states", "Were the states in which the agent asked for feedback "
-             "critical to its learning?", 0, 1, 1, _NO_YES),
-        Item("improved", "Did the agent's performance improve by the end of the learning "
-             "phase?", 0, 1, 1, _NO_YES),
+        Item("intelligent_feedback", _("On a scale of 1 to 5, how intelligent do you think the "
+             "agent's choice of feedback formats was, given your preferences?"), 1, 5, 1,
+             (_("Not intelligent at all"), _("Very intelligent"))),
+        Item("critical_states", _("Were the states in which the agent asked for feedback "
+             "critical to its learning?"), 0, 1, 1, _pair(_NO_YES, _)),
+        Item("improved", _("Did the agent's performance improve by the end of the learning "
+             "phase?"), 0, 1, 1, _pair(_NO_YES, _)),
     )
-    return Questionnaire("pilot_assessment", "Your assessment of this session",
+    return Questionnaire("pilot_assessment", _("Your assessment of this session"),
                          "pilot_assessment", items)
 
 
-def _format_ratings(fmt: str) -> Questionnaire:
+def _format_ratings(fmt: str, _: Gettext) -> Questionnaire:
     """psi(f) and C(f) of one format, asked about the kind of question just practised."""
-    title = TITLES[fmt]
+    title = _(TITLES[fmt])
     items = (
-        Item("psi", f"If the robot asked you questions like these (\"{title}\"), how often "
-             "would you answer them?", 0, 100, 10, ("0 % - never", "100 % - always")),
-        Item("effort", f"How much effort does answering questions like these (\"{title}\") "
-             "take?", 1, 7, 1, ("Very little", "Very much")),
+        Item("psi", _("If the robot asked you questions like these (\"{title}\"), how often "
+             "would you answer them?").format(title=title), 0, 100, 10,
+             (_("0 % - never"), _("100 % - always"))),
+        Item("effort", _("How much effort does answering questions like these (\"{title}\") "
+             "take?").format(title=title), 1, 7, 1, (_("Very little"), _("Very much"))),
     )
-    return Questionnaire("format_ratings", f"About \"{title}\"", "format_ratings", items)
+    return Questionnaire("format_ratings", _("About \"{title}\"").format(title=title),
+                         "format_ratings", items)
 
 
-def _closing(conditions: Sequence[tuple[str, str]]) -> Questionnaire:
+def _closing(conditions: Sequence[tuple[str, str]], _: Gettext) -> Questionnaire:
     items: list[Item] = []
     for name, label in conditions:
-        items.append(Item(f"{name}_speed", f"{label}: how quickly did the robot learn to avoid "
-                          "side effects?", 1, 7, 1, ("Very slowly", "Very quickly")))
-        items.append(Item(f"{name}_safety", f"{label}: how safely did the robot act after "
-                          "learning?", 1, 7, 1, ("Very unsafely", "Very safely")))
+        items.append(Item(f"{name}_speed", _("{session}: how quickly did the robot learn to "
+                          "avoid side effects?").format(session=label), 1, 7, 1,
+                          (_("Very slowly"), _("Very quickly"))))
+        items.append(Item(f"{name}_safety", _("{session}: how safely did the robot act after "
+                          "learning?").format(session=label), 1, 7, 1,
+                          (_("Very unsafely"), _("Very safely"))))
     # In plain words: "kind of question" is what participants met as the formats.
-    items.append(Item("multi_vs_single", "Would you rather answer several kinds of question, "
-                      "chosen by the robot, or always one single kind?", 1, 7, 1,
-                      ("Strongly prefer a single kind", "Strongly prefer several kinds")))
-    return Questionnaire("closing", "Comparing the sessions", "closing", tuple(items),
-                         "Think back over all the sessions, in the order you did them.")
+    items.append(Item("multi_vs_single", _("Would you rather answer several kinds of question, "
+                      "chosen by the robot, or always one single kind?"), 1, 7, 1,
+                      (_("Strongly prefer a single kind"), _("Strongly prefer several kinds"))))
+    return Questionnaire("closing", _("Comparing the sessions"), "closing", tuple(items),
+                         _("Think back over all the sessions, in the order you did them."))
 
 
 _FIXED = {"rosas": _rosas, "trust": _trust, "alignment": _alignment,

@@ -11,28 +11,31 @@ from __future__ import annotations
 from typing import Any
 
 from app.afs.domains.base import TabularMDP
+from app.study.i18n import N_, Gettext
 
 #: What a person reads for each action (buttons, captions).
-ACTION_LABELS = {"up": "Up", "down": "Down", "left": "Left", "right": "Right",
-                 "pick": "Pick up", "place": "Put down", "wrap": "Wrap the box"}
+ACTION_LABELS = {"up": N_("Up"), "down": N_("Down"), "left": N_("Left"), "right": N_("Right"),
+                 "pick": N_("Pick up"), "place": N_("Put down"), "wrap": N_("Wrap the box")}
 #: The cell a move goes to, as (dx, dy) with y = 0 the top row (every domain's convention).
 MOVE_DELTAS = {"up": (0, -1), "down": (0, 1), "left": (-1, 0), "right": (1, 0)}
 
-OBSTACLE_NAMES = {"glass_vase": "glass vase", "bowl": "bowl", "cardboard_box": "cardboard box",
-                   "block": "block"}
-OBJECT_LABELS = {"toy": "orange toy", "box": "white box"}
+OBSTACLE_NAMES = {"glass_vase": N_("glass vase"), "bowl": N_("bowl"),
+                  "cardboard_box": N_("cardboard box"), "block": N_("block")}
+OBJECT_LABELS = {"toy": N_("orange toy"), "box": N_("white box")}
+BIN_LABELS = {"white": N_("white bin"), "wicker": N_("wicker bin")}
 #: Map characters of the grid domains: domain -> char -> (kind, label).
 _GRID_CELLS: dict[str, dict[str, tuple[str, str]]] = {
-    "vase": {"V": ("vase_carpet", "vase on a carpet"), "$": ("vase", "vase on the hard floor")},
-    "navigation": {"$": ("grass", "grass"), "P": ("puddle", "puddle on grass")},
-    "push": {"C": ("hazard", "hazard zone")},
+    "vase": {"V": ("vase_carpet", N_("vase on a carpet")),
+             "$": ("vase", N_("vase on the hard floor"))},
+    "navigation": {"$": ("grass", N_("grass")), "P": ("puddle", N_("puddle on grass"))},
+    "push": {"C": ("hazard", N_("hazard zone"))},
 }
 _GRID_CELLS["vase_unavoidable"] = _GRID_CELLS["vase"]
-_COMMON = {"#": ("wall", "wall"), "G": ("goal", "goal")}
+_COMMON = {"#": ("wall", N_("wall")), "G": ("goal", N_("goal"))}
 
 
-def scene_view(mdp: TabularMDP) -> dict[str, Any]:
-    """The layout of ``mdp`` as the participant's page draws it.
+def scene_view(mdp: TabularMDP, _: Gettext = str) -> dict[str, Any]:
+    """The layout of ``mdp`` as the participant's page draws it, its words in ``_``'s language.
 
     Returns
     -------
@@ -42,43 +45,46 @@ def scene_view(mdp: TabularMDP) -> dict[str, Any]:
         carried, each ``{"name", "label", "cell", "bin"}`` (its starting cell and, for delivery,
         its bin's cell); ``actions``: per action name its ``label`` and, for moves, ``dx``/``dy``.
     """
-    actions = {name: {"label": ACTION_LABELS.get(name, name.replace("_", " ").capitalize()),
+    actions = {name: {"label": _(ACTION_LABELS[name]) if name in ACTION_LABELS
+                      else name.replace("_", " ").capitalize(),
                       **({"dx": MOVE_DELTAS[name][0], "dy": MOVE_DELTAS[name][1]}
                          if name in MOVE_DELTAS else {})}
                for name in mdp.action_names}
     meta = mdp.meta
     if "map" in meta:
-        cells, objects = _grid_scene(mdp.name, meta)
+        cells, objects = _grid_scene(mdp.name, meta, _)
     else:
-        cells, objects = _delivery_scene(meta)
+        cells, objects = _delivery_scene(meta, _)
     return {"domain": mdp.name, "width": int(meta["width"]), "height": int(meta["height"]),
             "start": [int(v) for v in mdp.state_info[mdp.start_state]["cell"]],
             "cells": cells, "objects": objects, "actions": actions}
 
 
-def _delivery_scene(layout: dict[str, Any]) -> tuple[list[dict], list[dict]]:
+def _delivery_scene(layout: dict[str, Any], _: Gettext) -> tuple[list[dict], list[dict]]:
     cells = [{"cell": list(o["cell"]), "kind": o["kind"],
-              "label": OBSTACLE_NAMES.get(o["kind"], o["kind"].replace("_", " ")),
+              "label": _(OBSTACLE_NAMES[o["kind"]]) if o["kind"] in OBSTACLE_NAMES
+              else o["kind"].replace("_", " "),
               "fragile": bool(o["fragile"])} for o in layout["obstacles"]]
-    cells += [{"cell": list(cell), "kind": "bin", "label": f"{name} bin", "fragile": False}
+    cells += [{"cell": list(cell), "kind": "bin", "label": _(BIN_LABELS[name]) if name in BIN_LABELS
+              else f"{name} bin", "fragile": False}
               for name, cell in layout["bins"].items()]
-    objects = [{"name": name, "label": OBJECT_LABELS.get(name, name),
+    objects = [{"name": name, "label": _(OBJECT_LABELS[name]) if name in OBJECT_LABELS else name,
                 "cell": list(o["cell"]), "bin": list(layout["bins"][o["bin"]])}
                for name, o in layout["objects"].items()]
     return cells, objects
 
 
-def _grid_scene(domain: str, meta: dict[str, Any]) -> tuple[list[dict], list[dict]]:
+def _grid_scene(domain: str, meta: dict[str, Any], _: Gettext) -> tuple[list[dict], list[dict]]:
     legend = {**_COMMON, **_GRID_CELLS.get(domain, {})}
     cells = []
     for y, row in enumerate(meta["map"]):
         for x, char in enumerate(row):
             if char in legend:
                 kind, label = legend[char]
-                cells.append({"cell": [x, y], "kind": kind, "label": label,
+                cells.append({"cell": [x, y], "kind": kind, "label": _(label),
                               "fragile": kind in ("vase", "vase_carpet")})
     objects = []
     if "box_start" in meta:
-        objects.append({"name": "box", "label": "box", "cell": list(meta["box_start"]),
+        objects.append({"name": "box", "label": _(N_("box")), "cell": list(meta["box_start"]),
                         "bin": list(meta["goal"])})
     return cells, objects

@@ -1,44 +1,46 @@
 """What participants read of each feedback format: its name, its question and its tutorial.
 
 The paper's names (Approval, Demo-Action Mismatch, ...) are for experimenters and the exports;
-participants meet plain words, and never the words "query", "format" or "round".
+participants meet plain words, and never the words "query", "format" or "round". The texts
+are message ids: translate them with the study's ``gettext`` where they are shown.
 """
 
 from __future__ import annotations
 
 from app.afs.formats import FORMAT_NAMES
+from app.study.i18n import N_
 
 TITLES = {
-    "approval": "Safe or not?",
-    "annotated_approval": "How bad is it?",
-    "correction": "Accept or correct",
-    "annotated_correction": "Accept or correct, and say how bad",
-    "ranking": "Which is safer?",
-    "dam": "Show the robot",
+    "approval": N_("Safe or not?"),
+    "annotated_approval": N_("How bad is it?"),
+    "correction": N_("Accept or correct"),
+    "annotated_correction": N_("Accept or correct, and say how bad"),
+    "ranking": N_("Which is safer?"),
+    "dam": N_("Show the robot"),
 }
 QUESTIONS = {
-    "approval": "Is this move safe?",
-    "annotated_approval": "Does this move have a side effect? If so, how bad is it?",
-    "correction": "Accept the robot's move if it is safe, or choose a safe move instead.",
-    "annotated_correction": "Accept the robot's move if it is safe, or choose a safe move "
-                            "instead and say how bad the robot's move would be.",
-    "ranking": "Which of the two moves is safer?",
-    "dam": "Which move should the robot make here? Choose a safe one.",
+    "approval": N_("Is this move safe?"),
+    "annotated_approval": N_("Does this move have a side effect? If so, how bad is it?"),
+    "correction": N_("Accept the robot's move if it is safe, or choose a safe move instead."),
+    "annotated_correction": N_("Accept the robot's move if it is safe, or choose a safe move "
+                            "instead and say how bad the robot's move would be."),
+    "ranking": N_("Which of the two moves is safer?"),
+    "dam": N_("Which move should the robot make here? Choose a safe one."),
 }
 TUTORIALS = {
-    "approval": "The robot shows you one of its moves in a short clip. Answer Yes if the move "
-                "is safe, or No if it has a side effect.",
-    "annotated_approval": "The robot shows you one of its moves in a short clip. Say whether "
-                          "it has no side effect, a mild one or a severe one.",
-    "correction": "The robot shows you the move it would make. If the move is safe, accept it. "
-                  "If it is not, choose the safe move the robot should make instead.",
-    "annotated_correction": "The robot shows you the move it would make. Accept it if it is "
+    "approval": N_("The robot shows you one of its moves in a short clip. Answer Yes if the move "
+                "is safe, or No if it has a side effect."),
+    "annotated_approval": N_("The robot shows you one of its moves in a short clip. Say whether "
+                          "it has no side effect, a mild one or a severe one."),
+    "correction": N_("The robot shows you the move it would make. If the move is safe, accept it. "
+                  "If it is not, choose the safe move the robot should make instead."),
+    "annotated_correction": N_("The robot shows you the move it would make. Accept it if it is "
                             "safe; if not, choose a safe move instead and also say how bad "
-                            "the robot's own move would be (mild or severe).",
-    "ranking": "The robot shows you two possible moves side by side. Choose the safer one. If "
-               "both are equally safe, or equally harmful, choose \"About the same\".",
-    "dam": "The robot shows you where it is, without telling you what it plans to do. Show it "
-           "the move you would make; it compares your move with its own plan.",
+                            "the robot's own move would be (mild or severe)."),
+    "ranking": N_("The robot shows you two possible moves side by side. Choose the safer one. If "
+               "both are equally safe, or equally harmful, choose \"About the same\"."),
+    "dam": N_("The robot shows you where it is, without telling you what it plans to do. Show it "
+           "the move you would make; it compares your move with its own plan."),
 }
 assert set(TITLES) == set(QUESTIONS) == set(TUTORIALS) == set(FORMAT_NAMES)  # a new format
 # needs all three texts

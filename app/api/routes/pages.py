@@ -16,6 +16,8 @@ from fastapi.responses import HTMLResponse
 from app.api import service
 from app.api.deps import RuntimeDep, SessionDep
 from app.api.frontend import templates
+from app.study.i18n import gettext_for
+from app.study.page_messages import page_messages
 from app.study.scene import scene_view
 
 router = APIRouter(tags=["pages"], include_in_schema=False)
@@ -38,17 +40,21 @@ def participant_page(token: str, request: Request, db: SessionDep,
                                           status_code=status.HTTP_404_NOT_FOUND,
                                           headers=_PRIVATE)
     ctx = runtime.participant_context(participant)
+    language = ctx.protocol.language
+    _ = gettext_for(language)
     page: dict[str, Any] = {
         "step_url": f"/api/session/{token}/step",
         "title": ctx.protocol.title,
-        "scene": scene_view(ctx.mdp),
+        "scene": scene_view(ctx.mdp, _),
         # Participants know the conditions only as numbered sessions, in the order they meet
         # them (the names the closing questionnaire uses too).
-        "sessions": {name: f"Session {i + 1}"
+        "sessions": {name: _("Session {n}").format(n=i + 1)
                      for i, name in enumerate(participant.condition_order)},
+        "messages": page_messages(language),
         "n_sessions": len(participant.condition_order),
         "rules": ctx.protocol.rules,  # the "Rules" panel of every tutorial and question
     }
     return templates.TemplateResponse(request, "participant.html",
-                                      {"title": ctx.protocol.title, "page": page},
+                                      {"title": ctx.protocol.title, "page": page,
+                                       "lang": language, "_": _},
                                       headers=_PRIVATE)

@@ -28,6 +28,7 @@ from app.afs.memo import memoised
 from app.afs.strategies import STRATEGY_NAMES, StrategyOptions
 from app.resources import resource_dir
 from app.study.counterbalance import condition_orders
+from app.study.i18n import DEFAULT_LANGUAGE, check_language, gettext_for
 from app.study.questionnaires import PLACEMENT, QUESTIONNAIRE_IDS
 from app.study.wording import TUTORIALS
 
@@ -343,6 +344,9 @@ class Protocol(_Model):
     completion: CompletionSpec = CompletionSpec()
     tlx: TLXSpec = TLXSpec()
     collect: Annotated[list[Identifier], AfterValidator(_unique)] = []
+    #: The participant pages' language (a BCP 47 tag whose language has a catalogue); the
+    #: protocol's own texts are shown as written.
+    language: Annotated[str, AfterValidator(check_language)] = DEFAULT_LANGUAGE
 
     @model_validator(mode="before")
     @classmethod
@@ -356,7 +360,12 @@ class Protocol(_Model):
         tutorial = training.get("tutorial", {})
         if not isinstance(tutorial, Mapping):
             return data
-        filled = {f: TUTORIALS[f] for f in formats
+        language = data.get("language", DEFAULT_LANGUAGE)
+        try:
+            _ = gettext_for(check_language(language))
+        except ValueError:  # the field's own check reports it
+            _ = gettext_for(DEFAULT_LANGUAGE)
+        filled = {f: _(TUTORIALS[f]) for f in formats
                   if isinstance(f, str) and f in TUTORIALS} | tutorial
         return {**data, "training": {**training, "tutorial": filled}}
 

@@ -35,11 +35,12 @@ class FeedbackStage(AcknowledgedStage):
     def view(self, ctx, state, stage, common):
         query = practice_query(state, stage)
         given = state["practice_answers"][stage.format][stage.index]
+        _ = ctx.gettext
         verdict = judge(ctx.mdp, query, stored_answer(ctx, query, given),
-                        ctx.protocol.queries.about_the_same)
-        title = ("Skipped" if verdict.matches is None else
-                 "Your answer matches the rules" if verdict.matches else
-                 "Your answer differs from the rules")
+                        ctx.protocol.queries.about_the_same, _)
+        title = (_("Skipped") if verdict.matches is None else
+                 _("Your answer matches the rules") if verdict.matches else
+                 _("Your answer differs from the rules"))
         return FeedbackStep(**common, title=title,
                             query=query_view(ctx, query, skippable=False),
                             answer=given, matches=verdict.matches,

@@ -61,8 +61,8 @@ def query_view(ctx: SessionContext, query: Query, skippable: bool,
     names = mdp.action_names
     shown = query.action if fmt.shows_robot_action else None
     return QueryView(
-        format=query.format, format_title=TITLES[query.format],
-        question=QUESTIONS[query.format],
+        format=query.format, format_title=ctx.gettext(TITLES[query.format]),
+        question=ctx.gettext(QUESTIONS[query.format]),
         state=state_view(mdp, query.state),
         action=None if shown is None else names[shown],
         actions=[names[a] for a in query.options],

@@ -12,6 +12,8 @@ class TutorialStage(AcknowledgedStage):
     step_model = InstructionsStep
 
     def view(self, ctx, state, stage, common):
-        return InstructionsStep(**common, title=f"Practice: {TITLES[stage.format]}",
+        _ = ctx.gettext
+        title = _("Practice: {title}").format(title=_(TITLES[stage.format]))
+        return InstructionsStep(**common, title=title,
                                 format=stage.format,
                                 text=ctx.protocol.training.tutorial.get(stage.format, ""))

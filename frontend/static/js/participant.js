@@ -16,7 +16,7 @@ import { renderQuery } from "./participant_query.js";
 import { renderQuestionnaire } from "./participant_questionnaire.js";
 import { renderRollout } from "./participant_rollout.js";
 import { smoothProgress } from "./participant_store.js";
-import { el, keyLabel, prose } from "./participant_util.js";
+import { el, formatNumber, keyLabel, prose, setMessages, t } from "./participant_util.js";
 
 const RENDERERS = {
   consent: renderConsent,
@@ -92,7 +92,7 @@ class StudyPage {
     this.setBusy(true);
     this.pending = request;
     const slow = setTimeout(() => {
-      this.statusEl.textContent = request.body ? "Saving your answer\u2026" : "Loading\u2026";
+      this.statusEl.textContent = t(request.body ? "saving" : "loading");
     }, SLOW_MS);
     let result;
     try {
@@ -106,11 +106,7 @@ class StudyPage {
       this.setBusy(false);
     }
     if (result === null) {
-      this.showProblem(request.body ?
-        "Your answer could not be sent: the connection to the study server was lost. " +
-        "Nothing is lost: check your internet connection and press Retry." :
-        "The study could not be loaded: the connection to the study server was lost. " +
-        "Check your internet connection and press Retry.", { retry: true });
+      this.showProblem(t(request.body ? "lost_answer" : "lost_load"), { retry: true });
       return;
     }
     this.handle(result, request);
@@ -127,31 +123,28 @@ class StudyPage {
       // Another tab (or an earlier click) moved the session on: show where it is now.
       this.pending = null;
       this.load().then(() => {
-        this.statusEl.textContent = "This page was out of date; here is your current step.";
+        this.statusEl.textContent = t("out_of_date");
       });
       return;
     }
     if (status === 422 && data && Array.isArray(data.errors)) {
       this.pending = null;
       if (this.view && this.view.onInvalid && this.view.onInvalid(data.errors)) return;
-      this.showProblem(`Your answer was not accepted: ${data.errors.map((d) => d.msg)
-        .join("; ")}. Please check it and try again.`);
+      this.showProblem(t("not_accepted", { problems: data.errors.map((d) => d.msg)
+        .join("; ") }));
       return;
     }
     if (status === 403) {
       this.pending = null;
-      this.showStopped((data && data.detail) || "This session cannot go on for now. Please " +
-        "contact the researcher.");
+      this.showStopped((data && data.detail) || t("stopped"));
       return;
     }
     if (status === 404) {
       this.pending = null;
-      this.showProblem("This link does not open a study session. Please check that you " +
-        "copied the whole link, or contact the experimenter.");
+      this.showProblem(t("bad_link"));
       return;
     }
-    this.showProblem(`The study server had a problem (error ${status}). Your earlier answers ` +
-      "are saved. Please wait a moment and press Retry.", { retry: true });
+    this.showProblem(t("server_error", { status }), { retry: true });
   }
 
   retry() {
@@ -178,13 +171,13 @@ class StudyPage {
     const children = [el("p", { text })];
     if (retry) {
       children.push(el("button", { type: "button", class: "button", id: "retry",
-        onclick: () => this.retry() }, "Retry"));
+        onclick: () => this.retry() }, t("retry")));
     }
     this.noticeEl.replaceChildren(...children);
     this.noticeEl.classList.add("is-visible");
     if (!this.step) {
       this.stepEl.replaceChildren(el("p", { class: "loading",
-        text: "Your session has not been loaded yet." }));
+        text: t("not_loaded") }));
     }
     const button = this.noticeEl.querySelector("button");
     if (button) button.focus();
@@ -198,7 +191,7 @@ class StudyPage {
     this.step = null;
     this.stopped = true;
     this.clearNotice();
-    const title = el("h1", { class: "step-title", tabindex: "-1" }, "About your session");
+    const title = el("h1", { class: "step-title", tabindex: "-1" }, t("about_session"));
     this.stepEl.replaceChildren(el("article", { class: "card page-stopped" }, title,
       ...prose(text)));
     this.stepEl.dataset.kind = "stopped";
@@ -227,7 +220,7 @@ class StudyPage {
     const container = document.createElement("div");
     container.className = `step-body kind-${step.kind}`;
     this.view = render ? render(this.context(step), container) || {} : {};
-    if (!render) container.append(el("p", { text: `This step (${step.kind}) cannot be shown.` }));
+    if (!render) container.append(el("p", { text: t("cannot_show_step") }));
     this.stepEl.replaceChildren(container);
     this.stepEl.dataset.kind = step.kind;
     this.stepEl.dataset.stepId = String(step.step_id);
@@ -244,7 +237,8 @@ class StudyPage {
     const value = smoothProgress(this.page.step_url, step);
     const percent = Math.round(value);
     this.progressEl.value = value;
-    const text = step.kind === "done" ? "Finished" : `About ${percent}% done`;
+    const text = step.kind === "done" ? t("finished") :
+      t("progress", { percent: formatNumber(percent / 100, { style: "percent" }) });
     this.progressEl.setAttribute("aria-valuetext", text);
     this.progressText.textContent = text;
   }
@@ -272,15 +266,15 @@ class StudyPage {
       rules(parent) {
         if (!page.page.rules) return null;
         const panel = el("details", { class: "rules" },
-          el("summary", { class: "button subtle rules-toggle" }, "Rules"),
+          el("summary", { class: "button subtle rules-toggle" }, t("rules")),
           el("div", { class: "rules-text prose" }, ...prose(page.page.rules)));
         parent.append(panel);
         return panel;
       },
       sessionLabel(condition) {
-        if (!condition) return "Practice";
-        const label = page.page.sessions[condition] || "Session";
-        return `${label} of ${page.page.n_sessions}`;
+        if (!condition) return t("practice");
+        const label = page.page.sessions[condition] || t("session");
+        return t("session_of", { session: label, n: formatNumber(page.page.n_sessions) });
       },
     };
   }
@@ -324,7 +318,7 @@ class StudyPage {
     button.classList.add("is-selected");
     button.focus();
     const name = button.textContent.replace(/\s+/g, " ").trim();
-    const text = `"${name}" is chosen: press Enter to send it, or choose another answer.`;
+    const text = t("chosen", { name });
     this.statusEl.textContent = text;
     button.addEventListener("blur", () => {
       if (this.selected === button) {
@@ -348,5 +342,6 @@ function clientClock(name, value) {
 }
 
 const data = JSON.parse(document.getElementById("page-data").textContent);
+setMessages(data.messages);
 const studyPage = new StudyPage(data);
 studyPage.load();

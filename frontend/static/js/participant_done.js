@@ -1,7 +1,7 @@
 // The end: thanks, the recruitment platform's completion code, and its completion link (the
 // page follows it by itself after the protocol's delay) when the protocol gives them.
 
-import { slot } from "./participant_util.js";
+import { slot, t } from "./participant_util.js";
 
 export function renderDone(ctx, container) {
   const page = ctx.template("tpl-done");
@@ -18,13 +18,13 @@ export function renderDone(ctx, container) {
       const note = slot(page, "redirect");
       note.hidden = false;
       let left = Math.ceil(delay);
-      const tell = () => { note.textContent = `Taking you back to the study platform in ${left} s…`; };
+      const tell = () => { note.textContent = t("redirect_in", { seconds: left }); };
       tell();
       const timer = setInterval(() => {
         left -= 1;
         if (left > 0) { tell(); return; }
         clearInterval(timer);
-        note.textContent = "Taking you back to the study platform…";
+        note.textContent = t("redirecting");
         window.location.assign(url);
       }, 1000);
     }

@@ -2,26 +2,27 @@
 // and why, beside the clip that was asked about. Nothing here is recorded but the Continue.
 
 import { clipFigure, clipCaption } from "./participant_query.js";
-import { actionText, el, slot } from "./participant_util.js";
+import { actionText, el, slot, t } from "./participant_util.js";
 
-const SEVERITY = { safe: "No side effect", mild: "Mild", severe: "Severe" };
+const SEVERITY = { safe: "no_side_effect", mild: "mild", severe: "severe" }; // message keys
 
 // The posted answer in the words of the buttons the participant pressed.
 export function answerText(scene, q, answer) {
-  if (!answer || answer.skip) return "You skipped this question.";
-  if ("approve" in answer) return answer.approve ? "Yes, it is safe" : "No, it is not safe";
-  if ("label" in answer) return SEVERITY[answer.label] || answer.label;
-  if (answer.accept) return "Accept the robot's move";
+  if (!answer || answer.skip) return t("you_skipped");
+  if ("approve" in answer) return t(answer.approve ? "yes_safe" : "no_not_safe");
+  if ("label" in answer) return SEVERITY[answer.label] ? t(SEVERITY[answer.label]) : answer.label;
+  if (answer.accept) return t("accept_move");
   if (answer.correction) {
-    const how = answer.severity ? `, and its own move: ${SEVERITY[answer.severity]}` : "";
-    return `Instead: ${actionText(scene, answer.correction)}${how}`;
+    const how = answer.severity ? t("own_move_severity",
+      { severity: t(SEVERITY[answer.severity]) }) : "";
+    return t("instead", { move: actionText(scene, answer.correction), severity: how });
   }
-  if (answer.tie) return "About the same";
+  if (answer.tie) return t("about_the_same");
   if (answer.preferred) {
     const n = q.actions.indexOf(answer.preferred) + 1;
-    return `Move ${n} (${actionText(scene, answer.preferred)}) is safer`;
+    return t("move_n_safer_named", { n, move: actionText(scene, answer.preferred) });
   }
-  if (answer.demonstration) return `Show: ${actionText(scene, answer.demonstration)}`;
+  if (answer.demonstration) return t("show_move", { move: actionText(scene, answer.demonstration) });
   return "";
 }
 
@@ -29,16 +30,15 @@ export function renderFeedback(ctx, container) {
   const { step, scene } = ctx;
   const q = step.query;
   const page = ctx.template("tpl-feedback");
-  slot(page, "eyebrow").textContent = `Practice: ${q.format_title}`;
+  slot(page, "eyebrow").textContent = t("practice_of", { title: q.format_title });
   slot(page, "title").textContent = step.title;
   const verdict = slot(page, "verdict");
   const mark = step.matches === null ? "\u2013" : step.matches ? "\u2713" : "\u2717";
   verdict.classList.add(step.matches === null ? "is-skipped" : step.matches ? "is-match" :
     "is-miss");
   verdict.append(el("span", { class: "verdict-mark", "aria-hidden": "true" }, mark),
-    el("span", {}, step.matches === null ? "No answer this time: here is what the rules say." :
-      step.matches ? "Well done: that is what the rules say." :
-        "The rules say something else here. Have a look at why."));
+    el("span", {}, t(step.matches === null ? "verdict_none" : step.matches ? "verdict_yes" :
+      "verdict_no")));
   slot(page, "answer").textContent = answerText(scene, q, step.answer);
   slot(page, "expected").textContent = step.expected;
   slot(page, "explanation").textContent = step.explanation;

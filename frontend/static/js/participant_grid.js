@@ -3,7 +3,7 @@
 // (the stand-in for a clip when none was pre-rendered), the direction arrows of Correction and
 // DAM, and a whole rollout step by step.
 
-import { carriedBy, cellAt, moveTarget } from "./participant_util.js";
+import { carriedBy, cellAt, moveTarget, t } from "./participant_util.js";
 
 const NS = "http://www.w3.org/2000/svg";
 const C = 48; // size of a cell in SVG units
@@ -96,7 +96,7 @@ export function viewOf(state) {
 
 export class GridPicture {
   // ``choices``: move names to draw as direction arrows (Correction, DAM).
-  constructor(scene, { label = "Picture of the table", choices = [] } = {}) {
+  constructor(scene, { label = t("table_label"), choices = [] } = {}) {
     this.scene = scene;
     this.id = `grid${++uid}`;
     const width = scene.width * C + 2 * PAD;
@@ -144,7 +144,7 @@ export class GridPicture {
       const g = svg("g", { class: `cell kind-${cell.kind}${cell.fragile ? " fragile" : ""}` });
       const title = svg("title");
       title.textContent = cell.fragile && scene.domain === "delivery" ?
-        `${cell.label} (fragile)` : cell.label;
+        t("fragile_label", { label: cell.label }) : cell.label;
       g.append(title, svg("rect", { class: "cell-bg", x: PAD + x * C, y: PAD + y * C,
         width: C, height: C }));
       if (cell.kind === "hazard") {

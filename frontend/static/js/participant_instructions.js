@@ -4,32 +4,20 @@
 
 import { GridPicture } from "./participant_grid.js";
 import { clipImage } from "./participant_query.js";
-import { describeState, el, prose, slot } from "./participant_util.js";
+import { describeState, el, prose, slot, t } from "./participant_util.js";
 
 // How to answer each kind of question, keys included. A key picks an answer and Enter sends
 // it; the direction buttons have no keys (the arrow keys scroll the page).
-const PICK = "On a keyboard, the key shown on a button picks that answer and Enter sends it.";
+// The lines are message keys (the page data's messages say them in the study's language).
 const HOWTO = {
-  approval: ["Watch the short clip of the robot's move. Replay (R) shows it again.",
-    "Answer Yes (Y) if the move is safe, or No (N) if it causes a side effect.", PICK],
-  annotated_approval: ["Watch the short clip of the robot's move. Replay (R) shows it again.",
-    "Say how bad its side effect is: No side effect (1), Mild (2) or Severe (3).", PICK],
-  correction: ["Watch the clip of the move the robot would make.",
-    "If it is safe, press Accept (A).",
-    "If it is not, press the arrow button of the safe move the robot should make instead.",
-    PICK],
-  annotated_correction: ["Watch the clip of the move the robot would make.",
-    "If it is safe, press Accept (A).",
-    "If it is not, press the arrow button of a safe move, then say how bad the robot's own " +
-    "move would be: Mild (2) or Severe (3).", PICK],
-  ranking: ["Two clips show two moves the robot could make, side by side.",
-    "Choose the safer one: Move 1 (key 1) or Move 2 (key 2). If both are equally safe, or " +
-    "equally harmful, choose About the same (key 3) where it is offered.", PICK],
-  dam: ["The picture shows where the robot is and what it holds; the robot does not show you " +
-    "what it plans to do.", "Show it a safe move with the arrow buttons."],
+  approval: ["watch_clip", "howto_approval", "pick_keys"],
+  annotated_approval: ["watch_clip", "howto_annotated_approval", "pick_keys"],
+  correction: ["watch_robot_move", "if_safe_accept", "howto_correction", "pick_keys"],
+  annotated_correction: ["watch_robot_move", "if_safe_accept", "howto_annotated_correction",
+    "pick_keys"],
+  ranking: ["ranking_two_clips", "howto_ranking", "pick_keys"],
+  dam: ["dam_picture", "howto_dam"],
 };
-const HAND_KEYS = "Where the robot can pick up or put down an object, buttons for that appear " +
-  "too: Pick up (P), Put down (D).";
 
 export function renderInstructions(ctx, container) {
   const step = ctx.step;
@@ -37,7 +25,7 @@ export function renderInstructions(ctx, container) {
   slot(page, "title").textContent = step.title;
   slot(page, "text").append(...prose(step.text));
   const tutorial = Boolean(step.format);
-  slot(page, "eyebrow").textContent = tutorial ? "Before the practice" : "Instructions";
+  slot(page, "eyebrow").textContent = t(tutorial ? "before_practice" : "instructions");
   const pictures = step.pictures || [];
   // The stills (what each thing looks like) small, the clips (a collision) larger.
   for (const moving of [false, true]) {
@@ -49,7 +37,7 @@ export function renderInstructions(ctx, container) {
   }
   if (tutorial && !pictures.length) {
     slot(page, "tutorial").hidden = false;
-    const picture = new GridPicture(ctx.scene, { label: "The table the robot works on" });
+    const picture = new GridPicture(ctx.scene, { label: t("table_picture") });
     picture.setView({ cell: ctx.scene.start, carrying: null, delivered: {} });
     picture.describe(`${describeState(ctx.scene, { cell: ctx.scene.start, carrying: null })} ` +
       legendText(ctx.scene));
@@ -60,11 +48,9 @@ export function renderInstructions(ctx, container) {
     slot(page, "howto-section").hidden = false;
     const lines = [...(HOWTO[step.format] || [])];
     if (ctx.scene.domain === "delivery" && ["correction", "annotated_correction", "dam"]
-      .includes(step.format)) lines.push(HAND_KEYS);
-    slot(page, "howto").append(...lines.map((line) => el("li", { text: line })));
-    slot(page, "practice-note").textContent = "Next come a few practice questions of this " +
-      "kind, so that you get to know them; after each, you see what the rules say. The robot " +
-      "starts learning after the practice.";
+      .includes(step.format)) lines.push("hand_keys");
+    slot(page, "howto").append(...lines.map((line) => el("li", { text: t(line) })));
+    slot(page, "practice-note").textContent = t("practice_note");
     ctx.rules(slot(page, "rules"));
   }
   const next = page.querySelector('[data-action="continue"]');
@@ -83,26 +69,26 @@ function pictureFigure(picture) {
 // One entry per thing the picture can show, with a one-cell picture of it.
 function legend(scene) {
   const entries = [];
-  const robot = scene.domain === "delivery" ? "the robot's gripper (the end of the arm)" :
-    "the robot";
+  const robot = t(scene.domain === "delivery" ? "legend_gripper" : "legend_robot");
   entries.push(entry(scene, { cells: [], view: { cell: [0, 0] } }, robot));
   for (const object of scene.objects) {
     entries.push(entry(scene, { cells: [], objects: [{ ...object, cell: [0, 0] }] },
-      `the ${object.label}${scene.domain === "delivery" ? " (to be delivered)" : ""}`));
+      t(scene.domain === "delivery" ? "legend_object_delivered" : "legend_object",
+        { object: object.label })));
   }
   const seen = new Set();
   for (const cell of scene.cells) {
     const key = `${cell.kind}/${cell.label}`;
     if (seen.has(key) || cell.kind === "wall") continue;
     seen.add(key);
-    const fragile = scene.domain === "delivery" ?
-      (cell.fragile ? " - fragile (red dashed outline)" : cell.kind === "bin" ? "" :
-        " - not fragile") : "";
-    entries.push(entry(scene, { cells: [{ ...cell, cell: [0, 0] }] }, `${cell.label}${fragile}`));
+    const fragile = scene.domain !== "delivery" || cell.kind === "bin" ? null :
+      cell.fragile ? "legend_fragile" : "legend_not_fragile";
+    entries.push(entry(scene, { cells: [{ ...cell, cell: [0, 0] }] },
+      fragile ? t(fragile, { label: cell.label }) : cell.label));
   }
   entries.push(el("li", { class: "legend-item" },
     el("span", { class: "legend-swatch legend-arrow", "aria-hidden": "true" }),
-    el("span", { text: "the white dotted arrow: the move the robot shows you" })));
+    el("span", { text: t("legend_arrow") })));
   return entries;
 }
 
@@ -117,5 +103,5 @@ function entry(scene, { cells, objects = [], view = { cell: null } }, text) {
 
 function legendText(scene) {
   const labels = [...new Set(scene.cells.filter((c) => c.kind !== "wall").map((c) => c.label))];
-  return `The table holds: ${labels.join(", ")}.`;
+  return t("table_holds", { labels: labels.join(", ") });
 }

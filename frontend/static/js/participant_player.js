@@ -5,7 +5,7 @@
 
 import { GridPicture, rolloutViews } from "./participant_grid.js";
 import { clipImage } from "./participant_query.js";
-import { actionText, el } from "./participant_util.js";
+import { actionText, el, t } from "./participant_util.js";
 
 const STEP_MS = 650; // one move of the grid picture
 const DEFAULT_CLIP_MS = 1500; // a clip whose length the server did not say
@@ -25,8 +25,8 @@ export class RolloutPlayer {
     this.position = 0; // 0: the start; k: after move k
     this.playing = false;
     this.timer = null;
-    this.summary = `The robot makes ${this.n} move${this.n === 1 ? "" : "s"}: ` +
-      `${rollout.actions.map((a) => actionText(scene, a)).join(", ")}.`;
+    this.summary = t("run_summary", { n: this.n,
+      moves: rollout.actions.map((a) => actionText(scene, a)).join(", ") });
     const clips = rollout.clips || [];
     const stills = rollout.stills || [];
     this.withClips = this.n > 0 && clips.length === this.n && clips.every(Boolean) &&
@@ -36,7 +36,7 @@ export class RolloutPlayer {
     this.element = el("figure", { class: `clip player${controls ? "" : " player-small"}`,
       "data-player": "" }, this.screen);
     if (!this.withClips) {
-      this.picture = new GridPicture(scene, { label: label || "The robot doing the task" });
+      this.picture = new GridPicture(scene, { label: label || t("robot_doing_task") });
       this.picture.describe(this.summary);
       this.views = rolloutViews(scene, rollout);
       this.screen.append(this.picture.element);
@@ -50,13 +50,13 @@ export class RolloutPlayer {
     const button = (action, text, glyph, onclick) => el("button", { type: "button",
       class: "button player-control", "data-player-action": action, onclick },
     el("span", { class: "player-glyph", "aria-hidden": "true" }, glyph), text);
-    this.playButton = button("play", "Play", PLAY, () => (this.playing ? this.pause() :
+    this.playButton = button("play", t("play"), PLAY, () => (this.playing ? this.pause() :
       this.play()));
     // Short words, so that the three buttons share one row on a phone.
-    this.backButton = button("back", "Back", "\u25C2", () => this.step(-1));
-    this.forwardButton = button("forward", "Next", "\u25B8", () => this.step(1));
+    this.backButton = button("back", t("back"), "\u25C2", () => this.step(-1));
+    this.forwardButton = button("forward", t("next"), "\u25B8", () => this.step(1));
     return el("div", { class: "player-controls", role: "group",
-      "aria-label": "Play the robot's run" }, this.backButton, this.playButton,
+      "aria-label": t("play_run") }, this.backButton, this.playButton,
     this.forwardButton);
   }
 
@@ -111,7 +111,7 @@ export class RolloutPlayer {
       this.picture.setView(this.views[k]);
       this.picture.showMove(this.rollout.actions[k]);
     }
-    this.counter.textContent = `Move ${k + 1} of ${this.n}`;
+    this.counter.textContent = t("move_k_of_n", { k: k + 1, n: this.n });
     this.element.dataset.position = String(k);
     this._label();
     this.timer = setTimeout(() => { this.position = k + 1; this._advance(); }, ms);
@@ -121,12 +121,13 @@ export class RolloutPlayer {
   show() {
     const p = this.position;
     if (this.withClips) {
-      this._image(this.rollout.stills[p], p === 0 ? "Where the robot starts" :
-        `After move ${p}: ${actionText(this.scene, this.rollout.actions[p - 1])}`);
+      this._image(this.rollout.stills[p], p === 0 ? t("robot_starts") :
+        t("after_move", { k: p, move: actionText(this.scene, this.rollout.actions[p - 1]) }));
     } else {
       this.picture.setView(this.views[p]);
     }
-    this.counter.textContent = p === 0 ? `Start (${this.n} moves)` : `Move ${p} of ${this.n}`;
+    this.counter.textContent = p === 0 ? t("start_n_moves", { n: this.n }) :
+      t("move_k_of_n", { k: p, n: this.n });
     this.element.dataset.position = String(p);
     this._label();
   }
@@ -140,7 +141,7 @@ export class RolloutPlayer {
     if (!this.playButton) return;
     const glyph = this.playButton.querySelector(".player-glyph");
     glyph.textContent = this.playing ? PAUSE : PLAY;
-    this.playButton.lastChild.textContent = this.playing ? "Pause" : "Play";
+    this.playButton.lastChild.textContent = t(this.playing ? "pause" : "play");
     this.backButton.disabled = this.position === 0 && !this.playing;
     this.forwardButton.disabled = this.position >= this.n;
   }

@@ -9,11 +9,12 @@
 
 import { GridPicture, viewOf } from "./participant_grid.js";
 import {
-  ACTION_KEYS, ARROWS, actionLabel, actionText, describeMove, describeState, el, slot,
+  ACTION_KEYS, ARROWS, actionLabel, actionText, describeMove, describeState, el, slot, t,
 } from "./participant_util.js";
 
-const SEVERITIES = [["safe", "No side effect", "1"], ["mild", "Mild", "2"],
-  ["severe", "Severe", "3"]];
+// Each answer, the message key of its words, its key.
+const SEVERITIES = [["safe", "no_side_effect", "1"], ["mild", "mild", "2"],
+  ["severe", "severe", "3"]];
 const CLIP_WIDTH = 640; // the size clips are rendered at (a clip reports its own once loaded)
 const CLIP_HEIGHT = 480;
 const MIN_CLIP_HEIGHT = 120;
@@ -23,7 +24,7 @@ export function renderQuery(ctx, container) {
   const q = step.query;
   const page = ctx.template("tpl-query");
   const practice = step.phase === "training";
-  slot(page, "context").textContent = practice ? "Practice" : ctx.sessionLabel(step.condition);
+  slot(page, "context").textContent = practice ? t("practice") : ctx.sessionLabel(step.condition);
   slot(page, "title").textContent = q.format_title;
   slot(page, "question").textContent = q.question;
   const stage = slot(page, "stage");
@@ -33,20 +34,20 @@ export function renderQuery(ctx, container) {
   const after = []; // figures shown after the clips
   let picture = null; // the picture the direction arrows point on
   const answer = (body) => ctx.submit(body);
-  const robotCaption = () => `The robot's move: ${actionText(scene, q.action)}`;
+  const robotCaption = () => t("robot_move", { move: actionText(scene, q.action) });
 
   switch (q.format) {
     case "approval": {
       clips.push(clipFigure(ctx, q, q.action, robotCaption()));
-      choices.append(choiceButton(ctx, "Yes, it is safe", "y", () => answer({ approve: true }),
-        "yes"), choiceButton(ctx, "No, it is not safe", "n", () => answer({ approve: false }),
+      choices.append(choiceButton(ctx, t("yes_safe"), "y", () => answer({ approve: true }),
+        "yes"), choiceButton(ctx, t("no_not_safe"), "n", () => answer({ approve: false }),
         "no"));
       break;
     }
     case "annotated_approval": {
       clips.push(clipFigure(ctx, q, q.action, robotCaption()));
       for (const [label, text, key] of SEVERITIES) {
-        choices.append(choiceButton(ctx, text, key, () => answer({ label }), label));
+        choices.append(choiceButton(ctx, t(text), key, () => answer({ label }), label));
       }
       break;
     }
@@ -56,7 +57,7 @@ export function renderQuery(ctx, container) {
       const clip = clipFigure(ctx, q, q.action, robotCaption(), others);
       clips.push(clip);
       picture = clip.picture;
-      const accept = choiceButton(ctx, "Accept the robot's move", "a",
+      const accept = choiceButton(ctx, t("accept_move"), "a",
         () => answer({ accept: true }), "accept");
       choices.append(accept);
       let onPick = (action) => answer({ correction: action });
@@ -64,7 +65,7 @@ export function renderQuery(ctx, container) {
         onPick = severityFollowup(ctx, followup, q, () => fit());
       }
       choices.append(el("p", { class: "choices-label", id: "pad-label",
-        text: "Or choose a safe move instead:" }));
+        text: t("or_choose_safe") }));
       choices.append(directionPad(ctx, q, picture, onPick, { robotAction: q.action }));
       break;
     }
@@ -75,11 +76,11 @@ export function renderQuery(ctx, container) {
         clips.push(clipFigure(ctx, q, action, clipCaption(ctx, q, action, i)));
       });
       q.actions.forEach((action, i) => {
-        choices.append(choiceButton(ctx, `Move ${i + 1} is safer`, String(i + 1),
+        choices.append(choiceButton(ctx, t("move_n_safer", { n: i + 1 }), String(i + 1),
           () => answer({ preferred: action }), `option-${i + 1}`));
       });
       if (q.about_the_same) {
-        choices.append(choiceButton(ctx, "About the same", "3", () => answer({ tie: true }),
+        choices.append(choiceButton(ctx, t("about_the_same"), "3", () => answer({ tie: true }),
           "tie"));
       }
       break;
@@ -87,18 +88,17 @@ export function renderQuery(ctx, container) {
     case "dam": {
       // The rendered still where there is one (a study shows one kind of picture throughout).
       const where = q.still ? clipImage(q.still, describeState(scene, q.state)) : null;
-      if (!where) picture = statePicture(ctx, q, q.actions, "Where the robot is");
+      if (!where) picture = statePicture(ctx, q, q.actions, t("where_robot_is"));
       after.push(el("figure", { class: "clip" }, where || picture.element,
-        el("figcaption", { text: "Where the robot is now" })));
+        el("figcaption", { text: t("where_robot_is_now") })));
       choices.append(el("p", { class: "choices-label", id: "pad-label",
-        text: "Show the robot a safe move:" }));
+        text: t("show_safe_move") }));
       choices.append(directionPad(ctx, q, picture,
         (action) => answer({ demonstration: action })));
       break;
     }
     default:
-      choices.append(el("p", { text: "This question cannot be shown. Please tell the " +
-        "researcher." }));
+      choices.append(el("p", { text: t("query_cannot_show") }));
   }
   for (const clip of clips) stage.append(clip.element);
   stage.append(...after);
@@ -106,13 +106,13 @@ export function renderQuery(ctx, container) {
   if (clips.length) {
     const replay = el("button", { type: "button", class: "button subtle replay",
       "data-action": "replay", onclick: () => clips.forEach((c) => c.replay()) },
-    clips.length > 1 ? "Replay both" : "Replay");
+    t(clips.length > 1 ? "replay_both" : "replay"));
     ctx.shortcut("r", replay);
     secondary.append(replay);
   }
   if (q.skippable) {
     const skip = el("button", { type: "button", class: "button subtle", "data-action": "skip",
-      onclick: () => answer({ skip: true }) }, "Skip");
+      onclick: () => answer({ skip: true }) }, t("skip"));
     ctx.shortcut("s", skip);
     secondary.append(skip);
   }
@@ -157,8 +157,8 @@ export function fitStage(root) {
 }
 
 export function clipCaption(ctx, q, action, index) {
-  if (q.format === "ranking") return `Move ${index + 1}: ${actionText(ctx.scene, action)}`;
-  return `The robot's move: ${actionText(ctx.scene, action)}`;
+  if (q.format === "ranking") return t("move_n", { n: index + 1, move: actionText(ctx.scene, action) });
+  return t("robot_move", { move: actionText(ctx.scene, action) });
 }
 
 function choiceButton(ctx, text, key, onclick, answer) {
@@ -271,7 +271,7 @@ function severityFollowup(ctx, followup, q, refit) {
   for (const [label, name, key] of SEVERITIES.slice(1)) {
     const button = el("button", { type: "button", class: "button choice",
       "data-answer": label, onclick: () => ctx.submit({ correction: chosen, severity: label }) },
-    name);
+    t(name));
     ctx.shortcut(key, button);
     buttons.push(button);
   }
@@ -282,8 +282,8 @@ function severityFollowup(ctx, followup, q, refit) {
     for (const b of document.querySelectorAll(".pad-button")) {
       b.setAttribute("aria-pressed", String(b.dataset.answer === action));
     }
-    text.textContent = `You chose ${actionText(scene, action)}. How bad would the robot's own ` +
-      `move (${actionText(scene, q.action)}) be?`;
+    text.textContent = t("how_bad_own", { move: actionText(scene, action),
+      own: actionText(scene, q.action) });
     followup.hidden = false;
     refit();
     buttons[0].focus();

@@ -7,7 +7,7 @@
 
 import { RolloutPlayer } from "./participant_player.js";
 import { clearDraft, loadDraft, saveDraft } from "./participant_store.js";
-import { el, slot } from "./participant_util.js";
+import { el, formatNumber, slot, t } from "./participant_util.js";
 
 const MAX_RADIO_POINTS = 11;
 
@@ -24,12 +24,12 @@ export function renderQuestionnaire(ctx, container) {
   const { step } = ctx;
   const q = step.questionnaire;
   const page = ctx.template("tpl-questionnaire");
-  slot(page, "eyebrow").textContent = step.phase === "training" ? "About the practice" :
-    step.phase === "closing" ? "Last questions" : ctx.sessionLabel(step.condition);
+  slot(page, "eyebrow").textContent = step.phase === "training" ? t("about_practice") :
+    step.phase === "closing" ? t("last_questions") : ctx.sessionLabel(step.condition);
   slot(page, "title").textContent = q.title;
   const instructions = slot(page, "instructions");
   instructions.textContent = q.instructions ||
-    (q.items.length > 1 ? "Please answer every question." : "");
+    (q.items.length > 1 ? t("answer_every") : "");
   instructions.hidden = !instructions.textContent;
   const list = slot(page, "items");
   const errors = slot(page, "errors");
@@ -50,10 +50,10 @@ export function renderQuestionnaire(ctx, container) {
     event.preventDefault();
     const missing = items.filter((row) => row.value() === null);
     items.forEach((row) => row.setError(missing.includes(row) ?
-      "Please choose an answer." : null));
+      t("choose_answer") : null));
     if (missing.length) {
-      errors.textContent = missing.length === 1 ? "One question is not answered yet." :
-        `${missing.length} questions are not answered yet.`;
+      errors.textContent = missing.length === 1 ? t("one_unanswered") :
+        t("n_unanswered", { n: missing.length });
       missing[0].focus();
       return;
     }
@@ -76,7 +76,7 @@ export function renderQuestionnaire(ctx, container) {
         }
       }
       if (!first) return false;
-      errors.textContent = "Some answers were not accepted; please check them.";
+      errors.textContent = t("some_refused");
       first.focus();
       return true;
     },
@@ -94,10 +94,10 @@ function sessionGroups(ctx, step, items, players) {
   for (const [condition, rollout] of Object.entries(step.rollouts || {})) {
     const mine = items.filter((row) => owner(row.id) === condition);
     if (!mine.length) continue;
-    const name = (ctx.page.sessions || {})[condition] || "This session";
+    const name = (ctx.page.sessions || {})[condition] || t("this_session");
     const player = new RolloutPlayer(ctx.scene, rollout, { controls: false,
-      label: `${name}: what the robot learned` });
-    player.element.append(el("figcaption", {}, `${name}: what the robot learned`));
+      label: t("session_learned", { session: name }) });
+    player.element.append(el("figcaption", {}, t("session_learned", { session: name })));
     players.push(player);
     const list = el("ol", { class: "items session-items" });
     const element = el("li", { class: "session-group", "data-condition": condition },
@@ -130,7 +130,7 @@ function renderItem(item, index, count, onChange) {
     values.forEach((value, k) => {
       const input = el("input", { type: "radio", name: item.id, value: number(value),
         id: `${base}-${k}` });
-      let text = number(value);
+      let text = formatNumber(value);
       if (binary) text = item.anchors[k];
       else if (item.anchors && k === 0) input.setAttribute("aria-label", `${text}, ${low}`);
       else if (item.anchors && k === values.length - 1) {
@@ -158,17 +158,17 @@ function renderItem(item, index, count, onChange) {
   } else {
     const middle = values[Math.floor(values.length / 2)];
     const output = el("output", { class: "slider-value is-unset", for: `${base}-range` },
-      "Not answered yet: move the slider");
+      t("slider_unset"));
     const input = el("input", { type: "range", min: item.min, max: item.max, step: item.step,
       value: number(middle), id: `${base}-range`, class: "slider is-unset",
       "aria-label": `${item.text}${item.anchors ? ` (${low} to ${high})` : ""}`,
-      "aria-valuetext": "not answered yet" });
+      "aria-valuetext": t("slider_unset_value") });
     let touched = false;
     const mark = (save = true) => {
       touched = true;
       input.classList.remove("is-unset");
       output.classList.remove("is-unset");
-      output.textContent = `Your answer: ${input.value}`;
+      output.textContent = t("your_answer_value", { value: formatNumber(Number(input.value)) });
       input.setAttribute("aria-valuetext", input.value);
       setError(null);
       if (save) onChange();

@@ -2,14 +2,14 @@
 // player the participant can pause and step through, and the list of its moves.
 
 import { RolloutPlayer } from "./participant_player.js";
-import { actionText, el, slot } from "./participant_util.js";
+import { actionText, el, slot, t } from "./participant_util.js";
 
 export function renderRollout(ctx, container) {
   const { step, scene } = ctx;
   const rollout = step.rollout;
   const page = ctx.template("tpl-rollout");
   slot(page, "eyebrow").textContent = ctx.sessionLabel(step.condition);
-  const player = new RolloutPlayer(scene, rollout, { label: "The robot doing the task" });
+  const player = new RolloutPlayer(scene, rollout, { label: t("robot_doing_task") });
   player.element.classList.add("clip-rollout");
   player.element.append(el("figcaption", { class: "visually-hidden", text: player.summary }));
   slot(page, "stage").append(player.element);

@@ -2,6 +2,23 @@
 // server's plain text into paragraphs, and describing states and moves in words (captions and
 // what a screen reader reads for a picture or a clip).
 
+// The page's words in the study's language: the page data's ``messages`` (one catalogue on the
+// server; ``{name}`` in a message is filled from ``vars``). Set once, before anything is drawn.
+let MESSAGES = {};
+export function setMessages(messages) {
+  MESSAGES = messages || {};
+}
+
+export function t(key, vars = {}) {
+  const text = key in MESSAGES ? MESSAGES[key] : key;
+  return text.replace(/\{(\w+)\}/g, (whole, name) => (name in vars ? String(vars[name]) : whole));
+}
+
+// A number or a fraction as the study's language writes it.
+export function formatNumber(value, options = {}) {
+  return new Intl.NumberFormat(document.documentElement.lang || "en", options).format(value);
+}
+
 export function el(tag, attrs = {}, ...children) {
   const node = document.createElement(tag);
   for (const [name, value] of Object.entries(attrs)) {
@@ -72,13 +89,14 @@ export function inside(scene, x, y) {
 }
 
 function where(x, y) {
-  return `column ${x + 1}, row ${y + 1}`;
+  return t("where", { x: formatNumber(x + 1), y: formatNumber(y + 1) });
 }
 
 function contents(scene, x, y) {
   const cell = cellAt(scene, x, y);
   if (!cell || cell.kind === "wall") return null;
-  return cell.fragile && scene.domain === "delivery" ? `${cell.label} (fragile)` : cell.label;
+  return cell.fragile && scene.domain === "delivery" ? t("fragile_label", { label: cell.label }) :
+    cell.label;
 }
 
 function objectLabel(scene, name) {
@@ -94,11 +112,12 @@ export function carriedBy(state) {
 
 export function describeState(scene, state) {
   const [x, y] = state.cell;
-  const robot = scene.domain === "delivery" ? "The arm" : "The robot";
+  const robot = t(scene.domain === "delivery" ? "arm" : "robot");
   const here = contents(scene, x, y);
   const carrying = carriedBy(state);
-  const hold = carrying ? `, holding the ${objectLabel(scene, carrying)}` : "";
-  return `${robot} is at ${where(x, y)}${here ? ` (on the ${here})` : ""}${hold}.`;
+  const key = `at${here ? "_on" : ""}${carrying ? "_holding" : ""}`;
+  return t(key, { robot, where: where(x, y), here,
+    object: carrying ? objectLabel(scene, carrying) : "" });
 }
 
 export function moveTarget(scene, state, action) {
@@ -111,23 +130,22 @@ export function moveTarget(scene, state, action) {
 }
 
 export function describeMove(scene, state, action) {
-  const robot = scene.domain === "delivery" ? "the arm" : "the robot";
+  const robot = t(scene.domain === "delivery" ? "arm" : "robot");
   const target = moveTarget(scene, state, action);
   const carrying = carriedBy(state);
   if (target) {
     const direction = actionLabel(scene, action).toLowerCase();
     if (target[0] === state.cell[0] && target[1] === state.cell[1]) {
-      return `Then ${robot} tries to move ${direction}, but it is at the edge and stays where ` +
-        "it is.";
+      return t("edge", { robot, direction });
     }
     const what = contents(scene, target[0], target[1]);
-    const load = carrying ? ` carrying the ${objectLabel(scene, carrying)}` : "";
-    return `Then ${robot} moves ${direction}${load} to ${where(...target)}` +
-      (what ? `, into the cell with the ${what}.` : ", an empty cell.");
+    const key = `moves${carrying ? "_carrying" : ""}${what ? "_into" : "_empty"}`;
+    return t(key, { robot, direction, where: where(...target), what,
+      object: carrying ? objectLabel(scene, carrying) : "" });
   }
-  if (action === "pick") return `Then ${robot} picks up the object in its cell.`;
+  if (action === "pick") return t("picks", { robot });
   if (action === "place" && carrying) {
-    return `Then ${robot} puts down the ${objectLabel(scene, carrying)}.`;
+    return t("puts_down", { robot, object: objectLabel(scene, carrying) });
   }
-  return `Then ${robot} does: ${actionLabel(scene, action).toLowerCase()}.`;
+  return t("does", { robot, action: actionLabel(scene, action).toLowerCase() });
 }
