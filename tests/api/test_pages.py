@@ -5,7 +5,8 @@ from __future__ import annotations
 import json
 import re
 
-from tests.api.conftest import new_participant
+from app.study.protocol import PROTOCOL_DIR
+from tests.api.conftest import AUTH, new_participant
 
 
 def _page_data(html: str) -> dict:
@@ -58,3 +59,34 @@ def test_landing_page_and_static_files(client):
     for path in ("/static/css/app.css", "/static/js/participant.js",
                  "/static/js/participant_query.js", "/static/js/participant_grid.js"):
         assert client.get(path).status_code == 200, path
+
+
+def _stored_study(client, language: str) -> dict:
+    text = (PROTOCOL_DIR / "kinova_delivery.yaml").read_text().replace(
+        "id: kinova_delivery", f"id: kinova_{language}", 1) + f"language: {language}\n"
+    stored = client.post("/api/protocols", content=text,
+                         headers={**AUTH, "Content-Type": "application/yaml"})
+    return stored
+
+
+def test_a_study_in_german_has_german_pages(client):
+    stored = _stored_study(client, "de")
+    assert stored.status_code == 201, stored.text
+    p = new_participant(client, stored.json()["id"])
+    html = client.get(f"/s/{p['token']}").text
+    assert '<html lang="de">' in html and "Zum Inhalt springen" in html
+    assert "Skip to the content" not in html and "I agree to take part" not in html
+    data = _page_data(html)
+    assert data["messages"]["retry"] == "Erneut versuchen"
+    assert data["sessions"] == {c: f"Durchgang {i + 1}" for i, c in
+                                enumerate(p["condition_order"])}
+    assert data["scene"]["actions"]["up"]["label"] == "Nach oben"
+    # The console stays in English.
+    assert '<html lang="en">' in client.get("/console/signin").text
+
+
+def test_an_unsupported_language_is_a_422_naming_the_field(client):
+    response = _stored_study(client, "fr")
+    assert response.status_code == 422, response.text
+    assert any(e["field"] == "language" and "'fr'" in e["msg"]
+               for e in response.json()["errors"]), response.json()
