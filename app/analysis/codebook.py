@@ -20,8 +20,9 @@ from app.analysis.analysis_columns import ANALYSIS_NOTE, ANALYSIS_TABLES
 from app.analysis.inclusion import Inclusion
 from app.analysis.measures import MEASURES, item_measure
 from app.analysis.wide import weighted_tlx_lists, wide_columns
+from app.study.i18n import gettext_for
 from app.study.protocol import Protocol
-from app.study.questionnaires import INSTRUMENT_SOURCES, get_questionnaire
+from app.study.questionnaires import INSTRUMENT_SOURCES, TRANSLATION_NOTES, get_questionnaire
 from app.study.stages import STEP_DESCRIPTIONS
 from app.study.wording import TITLES
 
@@ -71,6 +72,8 @@ TABLES: dict[str, tuple[tuple[str, str, str], ...]] = {
                                    "the orders of the counterbalancing scheme"),
         ("condition_order", "string", "the participant's conditions in the order met, "
                                       "separated by '>'"),
+        ("language", "string", "the language of the participant's pages (a BCP 47 tag: the "
+                               "protocol's language)"),
         ("created_at", "datetime", "when the participant's link was created (ISO 8601, UTC)"),
         ("last_activity_at", "datetime", "the last answer (or creation) (ISO 8601, UTC)"),
         ("steps_answered", "integer", "steps answered so far"),
@@ -192,7 +195,11 @@ def column_types(table: str) -> dict[str, str]:
 
 
 def questionnaire_items(protocol: Protocol) -> list[dict[str, Any]]:
-    """Every item the protocol asks: instrument, item id, wording, scale, measure."""
+    """Every item the protocol asks: instrument, item id, wording, scale, measure.
+
+    ``text`` and ``anchors`` are in the study's language (what participants read), ``text_en``
+    and ``anchors_en`` in English; ``translation`` says how a non-English wording came about.
+    """
     seen: set[tuple[str, str]] = set()
     out = []
     schedule = protocol.questionnaires
@@ -201,19 +208,25 @@ def questionnaire_items(protocol: Protocol) -> list[dict[str, Any]]:
     asked += [(q, {"conditions": list(protocol.condition_names),
                    "condition_labels": {c: f"<{c}>" for c in protocol.condition_names}})
               for q in schedule.closing]
+    language = protocol.language
+    notes = TRANSLATION_NOTES.get(language.split("-")[0].lower(), {})
     for qid, context in asked:
         questionnaire = get_questionnaire(qid, protocol, context)
-        for item in questionnaire.items:
+        english = get_questionnaire(qid, protocol, context, language="en")
+        for item, item_en in zip(questionnaire.items, english.items, strict=True):
             key = (questionnaire.instrument, item.id)
             if key in seen:
                 continue
             seen.add(key)
-            text = item.text
+            text, text_en = item.text, item_en.text
             if qid == "format_ratings":
-                text = text.replace(TITLES[protocol.formats[0]], "<format>")
+                fmt = TITLES[protocol.formats[0]]
+                text = text.replace(gettext_for(language)(fmt), "<format>")
+                text_en = text_en.replace(fmt, "<format>")
             out.append({"instrument": questionnaire.instrument, "item": item.id, "text": text,
-                        "min": item.min, "max": item.max, "step": item.step,
-                        "anchors": item.anchors,
+                        "text_en": text_en, "min": item.min, "max": item.max, "step": item.step,
+                        "anchors": item.anchors, "anchors_en": item_en.anchors,
+                        "translation": notes.get(qid, ""),
                         "measure": item_measure(questionnaire.instrument, item.id)})
     return out
 
@@ -244,7 +257,7 @@ def _codes(protocol: Protocol) -> dict[str, dict[Code, str]]:
                    "after": "asked after the condition's rollout"},
         "instrument": {**{i: INSTRUMENT_SOURCES.get(i, i) for i in instruments},
                        "condition_result": "the learned policy on the true NSEs (H1)"},
-        "item": {(i["instrument"], i["item"]): f"{i['text']} ({_scale(i)})" for i in items},
+        "item": {(i["instrument"], i["item"]): _item_meaning(i) for i in items},
         "measure": {m: MEASURES.get(m, m) for m in measures},
         "status": _STATUS,
         "is_test": {"True": "a test participant (the experimenter's preview); left out unless "
@@ -261,10 +274,17 @@ def _codes(protocol: Protocol) -> dict[str, dict[Code, str]]:
     }
 
 
-def _scale(item: dict[str, Any]) -> str:
+def _item_meaning(item: dict[str, Any]) -> str:
+    if item["text"] == item["text_en"] and item["anchors"] == item["anchors_en"]:
+        return f"{item['text']} ({_scale(item)})"
+    return (f"{item['text']} ({_scale(item)}); in English: {item['text_en']} "
+            f"({_scale(item, 'anchors_en')}); {item['translation']}")
+
+
+def _scale(item: dict[str, Any], anchors: str = "anchors") -> str:
     text = f"{item['min']:g}-{item['max']:g} in steps of {item['step']:g}"
-    if item["anchors"]:
-        text += f"; {item['min']:g} = {item['anchors'][0]}, {item['max']:g} = {item['anchors'][1]}"
+    if item[anchors]:
+        text += f"; {item['min']:g} = {item[anchors][0]}, {item['max']:g} = {item[anchors][1]}"
     return text
 
 
@@ -343,11 +363,24 @@ def codebook_markdown(protocol: Protocol, title: str = "Codebook",
         lines += ["", f"### {table}.csv", "", "| column | type | description |", "|---|---|---|"]
         lines += [f"| `{column}` | {kind} | {_md(description)} |"
                   for column, kind, description in cols]
-    lines += ["", "## Questionnaire items", "",
-              "| instrument | item | text | scale | measure |", "|---|---|---|---|---|"]
-    for item in questionnaire_items(protocol):
-        lines.append(f"| `{item['instrument']}` | `{item['item']}` | {_md(item['text'])} | "
-                     f"{_md(_scale(item))} | `{item['measure']}` |")
+    lines += ["", "## Questionnaire items", ""]
+    items = questionnaire_items(protocol)
+    if protocol.language == "en":
+        lines += ["| instrument | item | text | scale | measure |", "|---|---|---|---|---|"]
+        lines += [f"| `{item['instrument']}` | `{item['item']}` | {_md(item['text'])} | "
+                  f"{_md(_scale(item))} | `{item['measure']}` |" for item in items]
+        return "\n".join(lines) + "\n"
+    lines += [f"Participants read the items in `{protocol.language}` (the protocol's "
+              "language); each is given in that language and in English.", "",
+              "| instrument | translation |", "|---|---|"]
+    lines += [f"| `{i}` | {_md(note)} |" for i, note in
+              dict.fromkeys((it["instrument"], it["translation"]) for it in items)]
+    lines += ["", f"| instrument | item | text ({protocol.language}) | scale "
+              f"({protocol.language}) | text (en) | scale (en) | measure |",
+              "|---|---|---|---|---|---|---|"]
+    lines += [f"| `{item['instrument']}` | `{item['item']}` | {_md(item['text'])} | "
+              f"{_md(_scale(item))} | {_md(item['text_en'])} | "
+              f"{_md(_scale(item, 'anchors_en'))} | `{item['measure']}` |" for item in items]
     return "\n".join(lines) + "\n"
 
 

@@ -131,6 +131,7 @@ class StudyExport:
             answered = sorted(timing.get(p.id, []))
             rows.append({**_who(p), "order_index": p.order_index,
                          "condition_order": ">".join(p.condition_order),
+                         "language": self.protocol.language,
                          "created_at": _iso(p.created_at),
                          "last_activity_at": _iso(p.last_activity_at),
                          "steps_answered": len(answered),

@@ -49,6 +49,7 @@ def test_every_export_has_one_row_per_observation(simulated_study, export_dir):
     tables = {name: _read(export_dir, name) for name in EXPORT_NAMES}
     assert len(tables["participants"]) == n_participants
     assert tables["participants"]["completed"].sum() == N_COMPLETE
+    assert (tables["participants"]["language"] == "en").all()
     assert len(tables["wide"]) == n_participants
     assert tables["wide"]["participant"].is_unique
     assert len(tables["steps"]) == len(sim.answered())

@@ -9,6 +9,7 @@ import io
 import pandas as pd
 import pytest
 
+from app.analysis.codebook import codebook_markdown, codebook_rows, questionnaire_items
 from app.analysis.exports import StudyExport
 from app.analysis.pipeline import analyze_study
 from app.analysis.wide import weighted_tlx_lists, wide_columns
@@ -144,3 +145,24 @@ def test_the_codebook_keys_items_by_instrument_and_item(export_dir):
     header = pd.read_csv(io.StringIO((export_dir / "codebook.csv").read_text()), nrows=0)
     assert list(header.columns) == ["table", "column", "type", "instrument", "code",
                                     "description"]
+
+
+def test_a_german_study_s_codebook_gives_each_item_in_german_and_english():
+    data = load_protocol("kinova_delivery").model_dump(mode="json")
+    german = protocol_from_dict({**data, "language": "de"})
+    items = {(i["instrument"], i["item"]): i for i in questionnaire_items(german)}
+    mental = items[("nasa_tlx", "mental")]
+    assert mental["text"].startswith("Geistige Anforderung")
+    assert mental["text_en"].startswith("Mental Demand")
+    assert "unvalidated" in mental["translation"]
+    ratings = [i for i in items.values() if i["instrument"] == "format_ratings"]
+    assert ratings and all("<format>" in i["text"] and "<format>" in i["text_en"]
+                           for i in ratings)
+    markdown = codebook_markdown(german)
+    assert "| text (de) |" in markdown and "| text (en) |" in markdown
+    assert "How mentally demanding was the task?" in markdown and "Wie geistig" in markdown
+    meanings = {r["code"]: r["description"] for r in codebook_rows(german)
+                if r["column"] == "item" and r["instrument"] == "nasa_tlx"}
+    assert "in English: Mental Demand" in meanings["mental"]
+    english = questionnaire_items(load_protocol("kinova_delivery"))
+    assert all(i["text"] == i["text_en"] and not i["translation"] for i in english)
