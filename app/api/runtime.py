@@ -16,9 +16,10 @@ from app.afs.domains.base import TabularMDP
 from app.afs.memo import LRUCache
 from app.afs.nse_model import ModelCache
 from app.db.models import Participant, Study
-from app.render import ClipCache, ClipIndex, render_settings
+from app.render import ClipCache, ClipIndex, study_render_settings
 from app.study.context import ClipLink, ClipLinks, Picture, SessionContext
 from app.study.protocol import Protocol, protocol_from_dict
+from app.study.wording import board_words
 
 
 def now() -> datetime:
@@ -93,7 +94,8 @@ class Runtime:
         if self.clip_cache is None:
             return None
         return self.clip_cache.index(
-            mdp, render_settings(protocol.queries.highlight_side_effects))
+            mdp, study_render_settings(mdp, protocol.queries.highlight_side_effects,
+                                       board_words(protocol.language)))
 
     def clip_index(self, study: Study) -> ClipIndex | None:
         """The pictures ``study`` may serve (``app.api.routes.clips``)."""

@@ -56,6 +56,9 @@ class RenderSettings:
         would tell the participant the answer.
     arrows : bool
         Draw the white dotted arrow of a move (the paper's interface shows one).
+    directions : tuple of str
+        The words printed on the board's sides (delivery), for up, down, left and right: in
+        the study's language, so part of every cache key.
     """
 
     width: int = 640
@@ -68,8 +71,13 @@ class RenderSettings:
     effort: int = 1
     highlight_side_effects: bool = False
     arrows: bool = True
+    directions: tuple[str, str, str, str] = ("UP", "DOWN", "LEFT", "RIGHT")
 
     def __post_init__(self) -> None:
+        if len(self.directions) != 4 or not all(isinstance(d, str) and d.strip()
+                                                for d in self.directions):
+            raise ValueError(f"directions must be four words (up, down, left, right), got "
+                             f"{self.directions!r}")
         if self.width < 16 or self.height < 16:
             raise ValueError(f"frames must be at least 16 x 16 pixels, got "
                              f"{self.width} x {self.height}")
@@ -89,11 +97,15 @@ class RenderSettings:
         return self.start_ms + self.motion_ms + self.end_ms
 
 
-def render_settings(highlight_side_effects: bool = False, **options: Any) -> RenderSettings:
+def render_settings(highlight_side_effects: bool = False,
+                    directions: Sequence[str] | None = None, **options: Any) -> RenderSettings:
     """The render settings of a study, the same for ``afs-study render`` and a server: the
     defaults with the study's ``highlight_side_effects`` (its protocol's
-    ``queries.highlight_side_effects``), overridden by ``options`` (RenderSettings fields)."""
-    return RenderSettings(**{"highlight_side_effects": bool(highlight_side_effects), **options})
+    ``queries.highlight_side_effects``) and board ``directions`` (its language's words,
+    ``app.study.wording.board_words``), overridden by ``options`` (RenderSettings fields)."""
+    chosen = {} if directions is None else {"directions": tuple(directions)}
+    return RenderSettings(**{"highlight_side_effects": bool(highlight_side_effects), **chosen,
+                             **options})
 
 
 class Step(NamedTuple):
@@ -243,6 +255,8 @@ class Renderer(ABC):
 
     #: Domains this renderer can draw.
     domains: tuple[str, ...] = ()
+    #: Whether its pictures carry ``settings.directions`` (the words on the board's sides).
+    prints_directions: bool = False
 
     def __init__(self, mdp: TabularMDP, settings: RenderSettings | None = None) -> None:
         if mdp.name not in self.domains:

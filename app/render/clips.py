@@ -36,6 +36,7 @@ from app.render.base import (
     RenderSettings,
     Step,
     clip_key,
+    render_settings,
     scene_key,
     settings_key,
 )
@@ -56,6 +57,16 @@ def renderer_class(mdp: TabularMDP) -> type[Renderer]:
         if mdp.name in cls.domains:
             return cls
     raise ValueError(f"no renderer draws the domain {mdp.name!r}")
+
+
+def study_render_settings(mdp: TabularMDP, highlight_side_effects: bool = False,
+                          directions: Sequence[str] | None = None,
+                          **options: Any) -> RenderSettings:
+    """:func:`render_settings` for ``mdp``, with the board ``directions`` only where its
+    renderer prints them (a grid domain's clips are the same in every language)."""
+    if not renderer_class(mdp).prints_directions:
+        directions = None
+    return render_settings(highlight_side_effects, directions, **options)
 
 
 def make_renderer(mdp: TabularMDP, settings: RenderSettings | None = None) -> Renderer:

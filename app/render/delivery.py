@@ -96,6 +96,7 @@ class DeliveryScene(FrameChecks, Renderer):
     """
 
     domains = ("delivery",)
+    prints_directions = True
 
     def __init__(self, mdp: TabularMDP, settings: RenderSettings | None = None) -> None:
         super().__init__(mdp, settings)
@@ -120,14 +121,17 @@ class DeliveryScene(FrameChecks, Renderer):
     # -- building ---------------------------------------------------------------------------
     def _build_table(self, looks: Looks) -> None:
         table, layout = self.table, self.mdp.meta
-        # The grid is seen corner-on, so each side says which way its moves go.
+        # The grid is seen corner-on, so each side says which way its moves go, in the
+        # study's language (``settings.directions``).
         w, h, gap = table.width * table.cell / 2, table.height * table.cell / 2, table.m(0.06)
-        labels = (("UP", (0.0, h + gap)), ("DOWN", (0.0, -h - gap)),
-                  ("LEFT", (-w - gap, 0.0)), ("RIGHT", (w + gap, 0.0)))
+        up, down, left, right = self.settings.directions
+        labels = ((up, (0.0, h + gap)), (down, (0.0, -h - gap)),
+                  (left, (-w - gap, 0.0)), (right, (w + gap, 0.0)))
         az, el = np.radians(CAMERA_AZIMUTH), np.radians(CAMERA_ELEVATION)
+        reading, stretch = (float(np.cos(az)), float(-np.sin(az))), 1 / float(np.sin(el))
         self._table = looks.table(1.1, 0.9, (0.2, 0.15), (table.width, table.height), table.cell,
-                                  (0.0, 0.0), labels, (float(np.cos(az)), float(-np.sin(az))),
-                                  1 / float(np.sin(el)))
+                                  (0.0, 0.0), labels, reading, stretch)
+        self.board_words = [(text, at, reading, stretch) for text, at in labels]
         self._bins = {name: looks.bin(name) for name in layout["bins"]}
         for name, cell in layout["bins"].items():
             self._bins[name].place((*table.centre(*cell), 0.0))

@@ -37,6 +37,9 @@ BIN_LOOKS = {"white": "white_bin", "wicker": "wicker"}
 #: How opaque the glass is where it covers something (the rest shows through).
 GLASS_ALPHA = 0.45
 
+#: Height (m, at scale 1) of the words printed on the table's sides.
+WORD_HEIGHT = 0.028
+
 
 @dataclass(frozen=True)
 class Shape:
@@ -173,7 +176,7 @@ class Looks:
             draw.rectangle((left - tape / 2, y - tape / 2, right + tape / 2, y + tape / 2),
                            fill=rgb255(RGBA["tape"]))
         for text, (x, y) in labels:
-            _print(image, text, pixel(x, y), reading, round(0.028 * self.scale * per_metre),
+            _print(image, text, pixel(x, y), reading, round(WORD_HEIGHT * self.scale * per_metre),
                    stretch)
         texture = self.workshop.texture(image)
         prop = Prop(self.client, "table").mesh(self.workshop.quad(half_x, half_y),

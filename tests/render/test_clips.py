@@ -227,3 +227,18 @@ def test_a_study_and_the_command_agree_on_its_render_settings():
     assert not RenderSettings().highlight_side_effects  # no colour cue unless asked for
     assert render_settings(True).highlight_side_effects
     assert render_settings(True, width=320).width == 320
+
+
+def test_the_clip_cache_is_keyed_by_the_board_words_where_they_are_drawn(tmp_path):
+    from app.afs.domains import load_domain
+    from app.render import ClipCache, study_render_settings
+    from app.study.wording import board_words
+
+    delivery, vase = load_domain("delivery"), load_domain("vase")
+    german = study_render_settings(delivery, False, board_words("de"))
+    assert german.directions == ("OBEN", "UNTEN", "LINKS", "RECHTS")
+    cache = ClipCache(tmp_path)
+    request = ClipRequest.still(delivery, delivery.start_state)
+    assert cache.namer(delivery, german)(request) != cache.namer(delivery, RenderSettings())(
+        request)
+    assert study_render_settings(vase, False, board_words("de")) == RenderSettings()
