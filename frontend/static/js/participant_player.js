@@ -104,8 +104,8 @@ export class RolloutPlayer {
     const k = this.position;
     let ms = STEP_MS;
     if (this.withClips) {
-      this._image(this.rollout.clips[k], `Move ${k + 1}: ${actionText(this.scene,
-        this.rollout.actions[k])}`);
+      this._image(this.rollout.clips[k], t("move_n", { n: k + 1,
+        move: actionText(this.scene, this.rollout.actions[k]) }));
       ms = this.rollout.clip_ms[k] || DEFAULT_CLIP_MS;
     } else {
       this.picture.setView(this.views[k]);
