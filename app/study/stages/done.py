@@ -40,7 +40,7 @@ class DoneStage(StageKind):
         code, url = completion.of(outcome)
         redirect = (completion.redirect_after_seconds
                     if url and completion.redirect_after_seconds > 0 else None)
-        return DoneStep(**common, outcome=outcome, message=OUTCOMES[outcome],
+        return DoneStep(**common, outcome=outcome, message=ctx.gettext(OUTCOMES[outcome]),
                         completion_url=url, completion_code=code,
                         redirect_after_seconds=redirect)
 

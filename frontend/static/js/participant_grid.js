@@ -6,7 +6,7 @@
 
 import { svg } from "./dom.js";
 import { Grid } from "./grid.js";
-import { carriedBy, cellAt, isMove } from "./participant_util.js";
+import { carriedBy, cellAt, isMove, t } from "./participant_util.js";
 
 const C = 48; // size of a cell in SVG units
 const PAD = 8; // room for the arrows of a robot at the edge
@@ -87,7 +87,7 @@ export function viewOf(state) {
 
 export class GridPicture {
   // ``choices``: move names to draw as direction arrows (Correction, DAM).
-  constructor(scene, { label = "Picture of the table", choices = [] } = {}) {
+  constructor(scene, { label = t("table_label"), choices = [] } = {}) {
     this.scene = scene;
     this.grid = new Grid(scene.width, scene.height, { size: C, pad: PAD });
     this.outcomes = {};
@@ -133,7 +133,7 @@ export class GridPicture {
       const g = svg("g", { class: `cell kind-${cell.kind}${cell.fragile ? " fragile" : ""}` });
       const title = svg("title");
       title.textContent = cell.fragile && scene.domain === "delivery" ?
-        `${cell.label} (fragile)` : cell.label;
+        t("fragile_label", { label: cell.label }) : cell.label;
       g.append(title, grid.cellRect(cell.cell, { class: "cell-bg" }));
       if (cell.kind === "hazard") {
         g.append(grid.cellRect(cell.cell, { fill: `url(#${this.id}-stripes)`,

@@ -3,6 +3,8 @@
 // Retry-After when it gives one, else 1, 2, 4 ... s, at most 30 s). An answer is idempotent
 // on the server, so sending it again can never count it twice.
 
+import { formatNumber, t } from "./participant_util.js";
+
 const MAX_DELAY_MS = 30000;
 
 export function reconnectDelay(attempt, retryAfterSeconds) {
@@ -13,8 +15,6 @@ export function reconnectDelay(attempt, retryAfterSeconds) {
 }
 
 export function connectionLostText(sending, delayMs) {
-  const seconds = Math.max(1, Math.round(delayMs / 1000));
-  return (sending ? "Your answer could not be sent: the connection to the study server " +
-    "was lost. Nothing is lost: " : "The study could not be loaded: the connection to the " +
-    "study server was lost. ") + `Trying again by itself in ${seconds} s (or press Retry).`;
+  const seconds = formatNumber(Math.max(1, Math.round(delayMs / 1000)));
+  return t(sending ? "lost_answer_retrying" : "lost_load_retrying", { seconds });
 }
