@@ -18,7 +18,6 @@ import { renderQuestionnaire } from "./participant_questionnaire.js";
 import { renderRollout } from "./participant_rollout.js";
 import { connectionLostText, reconnectDelay } from "./participant_reconnect.js";
 import { smoothProgress } from "./participant_store.js";
-import { el } from "./dom.js";
 import { formatNumber, keyLabel, prose, setMessages, t } from "./participant_util.js";
 
 const RENDERERS = {
