@@ -37,7 +37,7 @@ GERMAN = {
                       "text": "Ein Roboter durchquert einen Raum, ein Feld nach dem anderen."}],
 }
 #: Every shipped questionnaire somewhere in the session.
-SCHEDULE = {"before_condition": ["trust"],
+SCHEDULE = {"after_consent": ["demographics"], "before_condition": ["trust"],
             "after_condition": ["nasa_tlx", "nasa_tlx_weights", "rosas", "alignment",
                                 "pilot_assessment"],
             "closing": ["closing"]}
