@@ -235,8 +235,8 @@ def test_lost_connection_is_retried_until_it_is_back(server, page, artifacts):
                       body='{"detail": "the database cannot be reached just now"}')
 
     page.route("**/api/session/*/step/*", once_unavailable)
-    page.click('#step [data-action="continue"]')
-    wait_for_step(page, 3)
+    step = server.step(participant["token"])  # the demographics questionnaire
+    answer_on_page(page, step, make_bot("kinova_delivery").answer(step))
     assert len(unavailable) == 1
     assert server.step(participant["token"])["step_id"] == 3
     assert not page.js_errors
@@ -247,7 +247,10 @@ def test_unanswered_questionnaire_is_not_sent(server, page, artifacts):
     token = participant["token"]
     bot = make_bot("kinova_delivery")
     page.goto(participant["url"])
-    while (step := server.step(token))["kind"] != "questionnaire":
+    # The first questionnaire of rating scales only (demographics, after consent, has other
+    # item types and an optional item).
+    while not ((step := server.step(token))["kind"] == "questionnaire" and all(
+            item["type"] == "scale" for item in step["questionnaire"]["items"])):
         wait_for_step(page, step["step_id"])
         answer_on_page(page, step, bot.answer(step))
     wait_for_step(page, step["step_id"])
@@ -365,7 +368,8 @@ def test_a_stale_tab_moves_to_the_current_step(server, browser, page):
         other.goto(participant["url"])
         wait_for_step(other, 1)
         answer_on_page(other, server.step(participant["token"]), {"ack": True})
-        answer_on_page(other, server.step(participant["token"]), {"ack": True})  # now at 3
+        step = server.step(participant["token"])  # the demographics questionnaire
+        answer_on_page(other, step, make_bot("kinova_delivery").answer(step))  # now at 3
     finally:
         context.close()
     page.click('#step [data-action="agree"]')  # an answer to step 1, long gone: 409
