@@ -70,7 +70,7 @@ DEMOGRAPHICS = {
     "gender": N_("What is your gender?"),
     "gender_options": (N_("Woman"), N_("Man"), N_("Non-binary"),
                        N_("I describe myself another way"), PREFER_NOT_TO_SAY),
-    "gender_self": N_("If you describe yourself another way: how? (optional)"),
+    "gender_self": N_("If you describe yourself another way: how?"),  # the page adds "(optional)"
     "robot_experience": N_("Which best describes your prior experience with robots?"),
 }
 
