@@ -96,3 +96,15 @@ def test_language_is_a_bcp47_tag_with_a_shipped_catalogue() -> None:
 def test_numbers_are_written_the_language_s_way() -> None:
     assert number(0.5, "de") == "0,5" and number(0.5, "en") == "0.5"
     assert percent(0.4, "de").replace("\xa0", " ") == "40 %" and percent(0.4, "en") == "40%"
+
+
+def test_outcome_messages_and_demographics_options_are_translated() -> None:
+    from app.study.wording import DEMOGRAPHICS, OUTCOMES
+
+    de = gettext_for("de")
+    for outcome, message in OUTCOMES.items():
+        assert de(message) != message, outcome
+    protocol = load_protocol("kinova_delivery")
+    german = get_questionnaire("demographics", protocol, language="de")
+    assert german.items[1].options[:2] == ("Frau", "Mann")
+    assert german.items[1].options != DEMOGRAPHICS["gender_options"]
