@@ -48,7 +48,9 @@ class ServerProcess:
     def log_path(self) -> Path:
         return self.data_dir / "server.log"
 
-    def start(self, timeout: float = 120) -> None:
+    def start(self, timeout: float = 600) -> None:
+        """Wait for the server to answer or exit. The deadline only ends a server that hangs:
+        a start took 80 s on a 2-core machine at load average 19, most of it imports."""
         self.data_dir.mkdir(parents=True, exist_ok=True)
         with self.log_path.open("a") as log:
             self.process = subprocess.Popen(self.args, cwd=self.cwd, env=self.env, stdout=log,
