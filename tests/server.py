@@ -57,6 +57,8 @@ class ServerProcess:
         return self.data_dir / "server.log"
 
     def start(self, timeout: float = 600) -> None:
+        """Wait for the server to answer or exit. The deadline only ends a server that hangs:
+        a start took 80 s on a 2-core machine at load average 19, most of it imports."""
         self.data_dir.mkdir(parents=True, exist_ok=True)
         self._log_start = self.log_path.stat().st_size if self.log_path.exists() else 0
         with self.log_path.open("a") as log:
