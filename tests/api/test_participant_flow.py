@@ -37,7 +37,8 @@ def test_simulated_participant_completes_the_protocol(client, protocol, skip_rat
     assert sum(r["skipped"] == "True" for r in responses) == sum(
         a["body"].get("skip", False) for a in queries)
     items = _csv(client, study_id, "questionnaires")
-    expected_items = sum(len(a["step"]["questionnaire"]["items"]) for a in answered
+    # One row per item answered: an optional item the participant left out has none.
+    expected_items = sum(len(a["body"]["answers"]) for a in answered
                          if a["step"]["kind"] == "questionnaire")
     assert len(items) == expected_items
     for row in items:  # the long format the analysis needs
