@@ -187,3 +187,14 @@ def phone_page(browser) -> Iterator[object]:
     context, page = _open_page(browser, 360, 740)
     yield page
     context.close()
+
+
+#: axe-core, which the browser tests inject into the pages (tests/e2e/package-lock.json pins it).
+AXE = Path(__file__).with_name("node_modules") / "axe-core" / "axe.min.js"
+
+
+@pytest.fixture(scope="session")
+def axe_source() -> str:
+    if not AXE.exists():
+        pytest.fail(f"axe-core is not installed: run `npm ci` in {AXE.parents[2]}")
+    return AXE.read_text()

@@ -17,7 +17,7 @@ from app.study.protocol import PROTOCOL_DIR
 from app.study.wording import OUTCOMES
 from tests.e2e.conftest import fresh_folder
 from tests.e2e.driver import answer_on_page, fill_item, make_bot, page_name, wait_for_step
-from tests.e2e.test_walk import VIEWPORTS, axe_source, axe_violations, open_viewport  # noqa: F401
+from tests.e2e.test_walk import VIEWPORTS, axe_violations, open_viewport
 from tests.study.test_custom_questionnaires import EVERY_TYPE
 
 GOOD = {"comfort": 4, "effort": 2.5, "check_1": "Rarely", "liked": ["Clips", "Robot"],
@@ -60,7 +60,7 @@ def _participant(server, study_id: int) -> dict:
     return response.json()[0]
 
 
-def _check_page(page, axe_source: str, folder: Path, name: str) -> None:  # noqa: F811
+def _check_page(page, axe_source: str, folder: Path, name: str) -> None:
     violations = axe_violations(page, axe_source)
     assert not violations, f"{name}: {violations}"
     page.screenshot(path=str(folder / f"{name}.png"), full_page=True)

@@ -22,7 +22,7 @@ from app.study.protocol import PROTOCOL_DIR, protocol_from_dict
 from app.study.questionnaires import PLACEMENT
 from tests.e2e.conftest import fresh_folder
 from tests.e2e.driver import answer_on_page, make_bot, page_name, wait_for_step
-from tests.e2e.test_walk import AXE, VIEWPORTS, axe_violations, open_viewport, shot
+from tests.e2e.test_walk import VIEWPORTS, axe_violations, open_viewport, shot
 
 PROTOCOL = "vase_pilot_de"
 GERMAN = {
@@ -77,13 +77,6 @@ def english_words() -> list[re.Pattern]:
             if len(part) >= 2 and part not in german[message.id] and part.upper() != part:
                 patterns.append(re.compile(rf"(?<![\w-]){re.escape(part)}(?![\w-])"))
     return patterns
-
-
-@pytest.fixture(scope="module")
-def axe_source() -> str:
-    if not AXE.exists():
-        pytest.fail(f"axe-core is not installed: run `npm ci` in {AXE.parents[2]}")
-    return AXE.read_text()
 
 
 @pytest.fixture(scope="module")

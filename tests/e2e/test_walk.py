@@ -32,7 +32,6 @@ from tests.e2e.driver import (
     wait_for_step,
 )
 
-AXE = Path(__file__).with_name("node_modules") / "axe-core" / "axe.min.js"
 VIEWPORTS = {"desktop": (1280, 800), "phone": (360, 740)}
 PROTOCOL = "vase_pilot"
 #: The walked protocols and the server fixture with their clips pre-rendered.
@@ -63,13 +62,6 @@ LAYOUT = """() => {
 IMAGES_LOADED = """() => [...document.querySelectorAll('#step img')]
   .every((i) => i.complete && i.naturalWidth > 0)"""
 FRAMES = "() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)))"
-
-
-@pytest.fixture(scope="module")
-def axe_source() -> str:
-    if not AXE.exists():
-        pytest.fail(f"axe-core is not installed: run `npm ci` in {AXE.parents[2]}")
-    return AXE.read_text()
 
 
 @pytest.fixture(scope="module")
@@ -202,7 +194,8 @@ def check_clips(page, server, step: dict, decoded: dict[str, str]) -> None:
         return
     shown = page.wait_for_function(PAGE_PICTURES).json_value()
     assert not shown["drawn"], f"step {step['step_id']}: the page drew the grid itself"
-    assert shown["images"], f"step {step['step_id']}: no picture on the page"
+    assert shown["images"], (f"step {step['step_id']} ({page_name(step)}): no picture on the "
+                             f"page of {len(clips)} clips and {len(stills)} stills")
     names = set(clips) | set(stills)
     for image in shown["images"]:
         assert (image["width"], image["height"]) == server.clip_size, (image, server.clip_size)
@@ -321,7 +314,10 @@ def test_a_whole_session(request, browser, axe_source, walk_folder, protocol_nam
             if kind == "done":
                 break
             body = bot.answer(step)
-            if kind == "questionnaire" and (reloads == 0 or step["rollouts"]):
+            # The ticks of rating scales survive a reload (the other item types: test_custom_items).
+            scales = kind == "questionnaire" and all(
+                item.get("type", "scale") == "scale" for item in step["questionnaire"]["items"])
+            if scales and (reloads == 0 or step["rollouts"]):
                 check_reload_keeps_ticks(page, step, body)
                 reloads += 1
             if kind == "questionnaire" and step["rollouts"]:

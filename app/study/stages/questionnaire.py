@@ -47,11 +47,15 @@ class QuestionnaireStage(StageKind):
     answer_models = (QuestionnaireAnswers,)
 
     def view(self, ctx, state, stage, common):
-        # The closing comparison shows each condition's run again beside its ratings.
+        # The closing comparison shows each condition's run again beside its ratings (items
+        # "<condition>_..."); a closing questionnaire without such items shows no run.
+        questionnaire = questionnaire_of(ctx, stage).to_dict()
+        ids = [item["id"] for item in questionnaire["items"]]
         rollouts = ({c: state["results"][c]["rollout"] for c in stage.context["conditions"]
-                     if c in state["results"]} if stage.phase == "closing" else None)
+                     if c in state["results"] and any(i.startswith(f"{c}_") for i in ids)}
+                    if stage.phase == "closing" else None)
         return QuestionnaireStep(**common, questionnaire=QuestionnaireView(
-            **questionnaire_of(ctx, stage).to_dict()), rollouts=rollouts or None,
+            **questionnaire), rollouts=rollouts or None,
             after_consent=stage.context.get("when") == "after_consent")
 
     def body_model(self, ctx, state, stage, body):
