@@ -90,6 +90,11 @@ def test_every_item_type_loads_and_is_asked_where_scheduled() -> None:
      ("greater than min",)),
     (lambda q: q["items"][1].update(step=3), "custom_questionnaires.0.items.1.step",
      ("does not divide",)),
+    # A step too small to count the positions (schemathesis found a 500 here).
+    (lambda q: q["items"][1].update(step=5e-324), "custom_questionnaires.0.items.1.step",
+     ("too small",)),
+    (lambda q: q["items"][1].update(min=-1e308, max=1e308), "custom_questionnaires.0.items.1.step",
+     ("too small",)),
     (lambda q: q["items"][5].update(max_length=6000),
      "custom_questionnaires.0.items.5.max_length", ("5000",)),
     (lambda q: q.update(id="trust"), "custom_questionnaires.0.id", ("shipped",)),

@@ -7,6 +7,7 @@ questionnaire that exists) is checked in ``app.study.protocol.checks`` at its fi
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints
@@ -15,6 +16,8 @@ from pydantic import BaseModel, ConfigDict, Field, StringConstraints
 ITEM_TYPES = ("likert", "slider", "choice", "multi", "number", "text")
 #: The item types that may be attention checks.
 ATTENTION_TYPES = ("likert", "choice")
+#: A slider's steps from min to max at most (a page draws and a person can tell apart).
+MAX_SLIDER_POSITIONS = 10_000
 
 _Id = Annotated[str, StringConstraints(pattern=r"^[a-z][a-z0-9_]*$", max_length=60)]
 _Text = Annotated[str, StringConstraints(strip_whitespace=True, min_length=1, max_length=2000)]
@@ -105,7 +108,10 @@ def item_problems(item: CustomItem, path: str) -> list[str]:
         problems.append(f"{path}.max: must be greater than min ({item.min})")
     if isinstance(item, SliderItem) and item.min < item.max:
         k = (item.max - item.min) / item.step
-        if abs(k - round(k)) > 1e-9:
+        if not math.isfinite(k) or k > MAX_SLIDER_POSITIONS:
+            problems.append(f"{path}.step: {item.step} is too small: a slider has at most "
+                            f"{MAX_SLIDER_POSITIONS} steps from min to max")
+        elif abs(k - round(k)) > 1e-9:
             problems.append(f"{path}.step: {item.step} does not divide max - min "
                             f"({item.max - item.min})")
     if isinstance(item, ChoiceItem | MultiItem):
