@@ -61,8 +61,10 @@ def scene_view(mdp: TabularMDP, _: Gettext = str) -> dict[str, Any]:
 
 
 def _delivery_scene(layout: dict[str, Any], _: Gettext) -> tuple[list[dict], list[dict]]:
+    # The name is looked up before it is translated: some Babel versions would otherwise take
+    # the subscript's "kind" for a message.
     cells = [{"cell": list(o["cell"]), "kind": o["kind"],
-              "label": _(OBSTACLE_NAMES[o["kind"]]) if o["kind"] in OBSTACLE_NAMES
+              "label": _(name) if (name := OBSTACLE_NAMES.get(o["kind"]))
               else o["kind"].replace("_", " "),
               "fragile": bool(o["fragile"])} for o in layout["obstacles"]]
     cells += [{"cell": list(cell), "kind": "bin", "label": _(BIN_LABELS[name]) if name in BIN_LABELS
