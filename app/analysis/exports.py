@@ -271,7 +271,8 @@ class StudyExport:
         return to_csv(self.table(name))
 
     def write(self, out_dir: str | Path) -> list[Path]:
-        """Every table as ``<name>.csv`` and the codebook also as ``codebook.md``."""
+        """Every table as ``<name>.csv``, the codebook also as ``codebook.md``, and where they
+        came from as ``provenance.json`` (as in the ZIP the server gives)."""
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         written = []
@@ -281,6 +282,9 @@ class StudyExport:
             written.append(path)
         path = out / "codebook.md"
         path.write_text(self.codebook_markdown(), encoding="utf-8")
+        written.append(path)
+        path = out / "provenance.json"
+        path.write_text(json.dumps(self.provenance, indent=2) + "\n", encoding="utf-8")
         written.append(path)
         return written
 

@@ -8,6 +8,8 @@ participants the analysis keeps: neither screened out nor timed out, nor decline
 
 from __future__ import annotations
 
+import hashlib
+import json
 from datetime import UTC, datetime
 from importlib import metadata
 from typing import Any
@@ -29,10 +31,14 @@ def package_version() -> str:
 
 
 def provenance(study: Any, now: datetime | None = None) -> dict[str, Any]:
-    """Where an export comes from: the study, the protocol version it froze, the package
+    """Where an export comes from: the study, the protocol version it froze (and a hash of
+    that frozen protocol, which also pins a protocol file, which has no version), the package
     version, the study's seed and the time of export."""
+    frozen = json.dumps(study.protocol, sort_keys=True, separators=(",", ":"))
     return {"study": study.id, "protocol": study.protocol_name,
-            "protocol_version": study.protocol_version_id, "package": "afs-study",
+            "protocol_version": study.protocol_version_id,
+            "protocol_sha256": hashlib.sha256(frozen.encode()).hexdigest(),
+            "package": "afs-study",
             "package_version": package_version(), "seed": study.seed,
             "exported_at": (now or datetime.now(UTC)).isoformat(timespec="seconds")}
 

@@ -15,10 +15,21 @@ letter):
   format; ``pref_<format>_psi|cost|beta`` the preference model; ``train_<format>_answered``
   practice queries answered.
 - ``closing_<item>`` closing items that are not about one condition.
+- Items of the protocol's own questionnaires and of ``demographics`` (typed items: likert,
+  slider, number, choice, multi), one column each, named by where they were asked:
+  ``<questionnaire>_<item>`` after consent (``demographics_age``), ``<condition>_<questionnaire>_
+  <item>`` around a condition, ``train_<format>_<questionnaire>_<item>`` after a format's
+  training, ``closing_<questionnaire>_<item>`` in the closing list. A number item holds the
+  number; a choice the option's text; a multi the options ticked, in the options' order,
+  separated by ``;`` (so equal answers are equal strings; no option may contain ``;``), plus one
+  0/1 column per option, ``<column>_<k>`` for the k-th option (1 = first), which tell "none
+  ticked" (all 0) from "not answered" (empty). Free-text items are in the long table only: a
+  paragraph is not a variable to test, and it may identify the person.
 """
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 import pandas as pd
@@ -26,7 +37,7 @@ import pandas as pd
 from app.afs.formats import get_format
 from app.analysis.measures import MEASURES, item_measure
 from app.study.protocol import Protocol
-from app.study.questionnaires import get_questionnaire
+from app.study.questionnaires import Item, Questionnaire, get_questionnaire
 
 #: Instruments whose items are exported besides their score.
 ITEMIZED = ("nasa_tlx", "rosas", "nasa_tlx_weights")
@@ -58,28 +69,96 @@ def _suffix(instrument: str, timing: Any, timed: set[str]) -> str:
     return f"_{timing}" if isinstance(timing, str) and timing and instrument in timed else ""
 
 
-def _prefix(condition: Any, fmt: Any, phase: Any) -> str:
+def _prefix(condition: Any, fmt: Any, phase: Any, timing: Any) -> str:
+    """Where a row was asked, as its columns begin ("" after consent: before any task)."""
     if isinstance(condition, str) and condition:
         return condition
+    if timing == "after_consent":
+        return ""
     if phase == "training" and isinstance(fmt, str) and fmt:
         return f"train_{fmt}"
     return "closing"
 
 
+def _name(*parts: str) -> str:
+    return "_".join(p for p in parts if p)
+
+
 def score_column(row: dict[str, Any], timed: set[str]) -> str:
     """The wide column of a row of the score table."""
-    prefix = _prefix(row["condition"], row["format"], row["phase"])
+    prefix = _prefix(row["condition"], row["format"], row["phase"], row["timing"])
     measure = row["measure"]
     if prefix == "closing":
         return measure if measure.startswith("closing_") else f"closing_{measure}"
-    return f"{prefix}_{measure}{_suffix(row['instrument'], row['timing'], timed)}"
+    return _name(prefix, measure) + _suffix(row["instrument"], row["timing"], timed)
 
 
 def item_column(row: dict[str, Any], timed: set[str]) -> str:
-    """The wide column of an item row of the long table (``ITEMIZED`` instruments)."""
-    prefix = _prefix(row["condition"], row["format"], row["phase"])
-    return (f"{prefix}_{row['instrument']}_{row['item']}"
-            f"{_suffix(row['instrument'], row['timing'], timed)}")
+    """The wide column of an item row of the long table (``ITEMIZED`` instruments and typed
+    items)."""
+    prefix = _prefix(row["condition"], row["format"], row["phase"], row["timing"])
+    return (_name(prefix, row["instrument"], row["item"])
+            + _suffix(row["instrument"], row["timing"], timed))
+
+
+def _typed(item: Item) -> bool:
+    """An item with a type of its own (a protocol's questionnaires, demographics): exported
+    item by item, not scored into a measure with others."""
+    return item.type != "scale"
+
+
+def _typed_columns(q: Questionnaire, prefix: str, suffix: str,
+                   where: str) -> list[tuple[str, str, str]]:
+    """The wide columns of ``q``'s typed items (free text: none, see the module's note)."""
+    cols: list[tuple[str, str, str]] = []
+    for item in q.items:
+        if not _typed(item) or item.type == "text":
+            continue
+        name = _name(prefix, q.instrument, item.id) + suffix
+        about = f"{where}: {q.instrument} item {item.id}, {item.text!r}"
+        check = (f"; attention check, expected answer {item.attention}"
+                 if item.attention is not None else "")
+        if item.type == "choice":
+            cols.append((name, "string", f"{about}: the option chosen (its text), one of "
+                                         f"{'; '.join(item.options)}{check}"))
+        elif item.type == "multi":
+            cols.append((name, "string", f"{about}: the options ticked, in the options' order, "
+                                         f"separated by ';' (empty: none, or not answered)"))
+            cols += [(f"{name}_{k}", "integer", f"{about}: 1 if {option!r} was ticked, 0 if "
+                                                f"not; empty: not answered")
+                     for k, option in enumerate(item.options, 1)]
+        else:
+            whole = item.type == "likert" or (item.type == "number" and item.step == 1)
+            scale = (f"{item.min:g}-{item.max:g}" if item.min is not None
+                     and item.max is not None else "a number")
+            cols.append((name, "integer" if whole else "number",
+                         f"{about}: {item.type}, {scale}{check}"))
+    return cols
+
+
+def _typed_items(protocol: Protocol) -> dict[tuple[str, str], Item]:
+    """(instrument, item id) -> item, for every typed item the protocol asks."""
+    schedule = protocol.questionnaires
+    qids = (*schedule.after_consent, *schedule.before_condition, *schedule.after_condition,
+            *schedule.closing, *protocol.training.after_format)
+    out: dict[tuple[str, str], Item] = {}
+    for qid in dict.fromkeys(qids):
+        if qid in ("format_ratings", "closing"):
+            continue  # scale items only, and they need a format or the conditions to be built
+        q = get_questionnaire(qid, protocol)
+        out.update({(q.instrument, i.id): i for i in q.items if _typed(i)})
+    return out
+
+
+def _typed_values(item: Item, column: str, row: dict[str, Any]) -> dict[str, Any]:
+    """The wide cells of one answered typed item (its long-table ``row``)."""
+    if item.type == "choice":
+        return {column: row["text"]}
+    if item.type == "multi":
+        ticked = set(json.loads(row["text"])) if isinstance(row["text"], str) else set()
+        return {column: ";".join(o for o in item.options if o in ticked),
+                **{f"{column}_{k}": int(o in ticked) for k, o in enumerate(item.options, 1)}}
+    return {column: row["value"]}
 
 
 def weighted_tlx_lists(protocol: Protocol) -> set[str]:
@@ -98,14 +177,15 @@ def weighted_tlx_lists(protocol: Protocol) -> set[str]:
     return {name for name, ids in lists.items() if {"nasa_tlx", "nasa_tlx_weights"} <= set(ids)}
 
 
-def _measures(instrument_items, weighted: bool) -> list[str]:
-    """The measures a questionnaire's items give (``weighted``: weighted TLX beside raw)."""
+def _measures(q: Questionnaire, weighted: bool) -> list[str]:
+    """The measures a questionnaire's scale items give (``weighted``: weighted TLX beside
+    raw); typed items have columns of their own (:func:`_typed_columns`)."""
     out: dict[str, None] = {}
-    for i, item in instrument_items:
-        if i == "nasa_tlx_weights":
+    for item in q.items:
+        if q.instrument == "nasa_tlx_weights" or _typed(item):
             continue
-        out[item_measure(i, item)] = None
-        if i == "nasa_tlx" and weighted:
+        out[item_measure(q.instrument, item.id)] = None
+        if q.instrument == "nasa_tlx" and weighted:
             out["nasa_tlx_weighted"] = None
     return list(out)
 
@@ -116,6 +196,8 @@ def wide_columns(protocol: Protocol) -> list[tuple[str, str, str]]:
     weighted = weighted_tlx_lists(protocol)
     schedule = protocol.questionnaires
     cols: list[tuple[str, str, str]] = list(_BASE)
+    for qid in schedule.after_consent:
+        cols += _typed_columns(get_questionnaire(qid, protocol), "", "", "after consent")
     around = [("before", q) for q in schedule.before_condition] + [
         ("after", q) for q in schedule.after_condition]
     for c in protocol.condition_names:
@@ -125,10 +207,10 @@ def wide_columns(protocol: Protocol) -> list[tuple[str, str, str]]:
         for timing, qid in around:
             q = get_questionnaire(qid, protocol)
             suffix = _suffix(q.instrument, timing, timed)
-            for m in _measures(((q.instrument, i.id) for i in q.items),
-                               f"{timing}_condition" in weighted):
+            for m in _measures(q, f"{timing}_condition" in weighted):
                 cols.append((f"{c}_{m}{suffix}", "number",
                              f"{c}, {timing}: {MEASURES.get(m, m)}"))
+            cols += _typed_columns(q, c, suffix, f"{c}, {timing}")
         if "trust" in timed:
             cols.append((f"{c}_trust_change", "number", f"{c}: {MEASURES['trust_change']}"))
         if "closing" in schedule.closing:
@@ -150,21 +232,21 @@ def wide_columns(protocol: Protocol) -> list[tuple[str, str, str]]:
         for qid in protocol.training.after_format:
             q = get_questionnaire(qid, protocol, {"format": f})
             cols += [(f"train_{f}_{m}", "number", f"{title}, training: {MEASURES.get(m, m)}")
-                     for m in _measures(((q.instrument, i.id) for i in q.items),
-                                        "after_format" in weighted)]
+                     for m in _measures(q, "after_format" in weighted)]
+            cols += _typed_columns(q, f"train_{f}", "", f"{title}, training")
             if q.instrument in ITEMIZED:
                 cols += [(f"train_{f}_{q.instrument}_{i.id}", "number",
                           f"{title}, training: {q.instrument} item {i.id}") for i in q.items]
     for qid in schedule.closing:
         q = get_questionnaire(qid, protocol, {"conditions": list(protocol.condition_names)})
         texts = {item_measure(q.instrument, i.id): i.text for i in q.items}
-        for measure in _measures(((q.instrument, i.id) for i in q.items),
-                                 "closing" in weighted):
+        for measure in _measures(q, "closing" in weighted):
             if measure in ("closing_speed", "closing_safety"):
                 continue  # per condition, above
             name = measure if measure.startswith("closing_") else f"closing_{measure}"
             cols.append((name, "number",
                          f"closing: {MEASURES.get(measure, texts.get(measure, measure))}"))
+        cols += _typed_columns(q, "closing", "", "closing")
     return cols
 
 
@@ -174,16 +256,23 @@ def wide_table(protocol: Protocol, participants: pd.DataFrame, questionnaires: p
     """One row per participant of ``participants``; columns :func:`wide_columns` (any column
     the data has beyond them, which a protocol change could cause, is appended)."""
     timed = _timed(protocol)
+    typed = _typed_items(protocol)
+    # A typed number item is also a single-item score; its column comes from the long table.
+    typed_measures = {(i, item_measure(i, item)) for i, item in typed}
     rows: dict[int, dict[str, Any]] = {}
     for p in participants.to_dict("records"):
         rows[p["participant"]] = {name: p[name] for name, _, _ in _BASE}
     for r in scores.to_dict("records"):
-        if r["participant"] in rows:
+        if r["participant"] in rows and (r["instrument"], r["measure"]) not in typed_measures:
             rows[r["participant"]][score_column(r, timed)] = r["value"]
-    itemized = questionnaires[questionnaires["instrument"].isin(ITEMIZED)]
-    for r in itemized.to_dict("records"):
-        if r["participant"] in rows:
+    for r in questionnaires.to_dict("records"):
+        if r["participant"] not in rows:
+            continue
+        item = typed.get((r["instrument"], r["item"]))
+        if r["instrument"] in ITEMIZED:
             rows[r["participant"]][item_column(r, timed)] = r["value"]
+        elif item is not None and item.type != "text":
+            rows[r["participant"]].update(_typed_values(item, item_column(r, timed), r))
     for r in condition_results.to_dict("records"):
         if r["participant"] in rows:
             row, c = rows[r["participant"]], r["condition"]

@@ -152,9 +152,8 @@ def exports(session: Session, study: Study,
                        include_test=inclusion.include_test)
 
 
-def export_csv(session: Session, study: Study, name: str, inclusion: Inclusion) -> str:
+def export_csv(export: StudyExport, name: str) -> str:
     """One export as CSV: a research table, or the private table of external IDs."""
-    export = exports(session, study, inclusion)
     if name == PRIVATE_EXPORT:
         return to_csv(private_participants(export))
     if name not in EXPORT_NAMES:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import json
 
 import numpy as np
 import pandas as pd
@@ -135,6 +136,18 @@ def test_the_wide_table_agrees_with_the_long_one(simulated_study, export_dir):
     for f in PROTOCOL_.formats:
         assert wide[f"train_{f}_answered"].eq(PROTOCOL_.training.practice_queries).all()
         assert wide[f"pref_{f}_psi"].between(0, 1).all()
+    # Demographics after consent and the closing attention check: one column per item, a
+    # number as the number and a choice as its option's text; free text left out.
+    typed = long[long["instrument"].isin(["demographics", "attention"])]
+    assert set(typed["item"]) >= {"age", "gender", "robot_experience", "check_1"}
+    for r in typed.to_dict("records"):
+        column = (f"demographics_{r['item']}" if r["instrument"] == "demographics"
+                  else f"closing_attention_{r['item']}")
+        if r["item"] == "gender_self":
+            assert column not in wide.columns
+        else:
+            assert wide.loc[r["participant"], column] == (r["value"] if r["item"] == "age"
+                                                          else r["text"])
 
 
 def test_the_codebook_documents_every_column_and_code(export_dir):
@@ -174,7 +187,10 @@ def test_the_api_serves_the_same_exports(simulated_study, export_dir):
 
     with zipfile.ZipFile(io.BytesIO(archive.content)) as z:
         names = set(z.namelist())
+        served = json.loads(z.read(f"study{study_id}/provenance.json"))
     assert {f"study{study_id}/{n}.csv" for n in EXPORT_NAMES} <= names
+    written = json.loads((export_dir / "provenance.json").read_text())  # afs-study export
+    assert {**written, "exported_at": None} == {**served, "exported_at": None}
 
 
 @pytest.mark.parametrize("name", ["nope", "participants_tokens"])

@@ -2,7 +2,8 @@
 
 Withdrawn and test participants are left out unless ``include_withdrawn`` / ``include_test``;
 the private table of external IDs (``participants_private.csv``) joins the ZIP only with
-``include_private``.
+``include_private``. Every download carries its provenance in the ``X-AFS-Provenance`` header
+(``app.api.files``), the ZIP also as ``provenance.json``.
 """
 
 from __future__ import annotations
@@ -28,24 +29,29 @@ router = APIRouter(prefix="/api/studies/{study_id}", tags=["experimenter"],
 
 
 @router.get("/export/{table}.csv", response_class=Response,
-            responses=file_response("text/csv", "one table of the study's data"))
+            responses=file_response("text/csv", "one table of the study's data",
+                                    provenance=True))
 def export(study: StudyDep, db: SessionDep, who: InclusionDep,
            table: Annotated[str, Path(description=f"one of {list(EXPORT_NAMES)}, or "
                                       f"{PRIVATE_EXPORT} (the external IDs and completion "
                                       "codes: not research data)")]) -> Response:
-    return attachment(console_service.export_csv(db, study, table, who),
-                      f"study{study.id}_{table}.csv", "text/csv")
+    export = console_service.exports(db, study, who)
+    return attachment(console_service.export_csv(export, table),
+                      f"study{study.id}_{table}.csv", "text/csv", export.provenance)
 
 
 @router.get("/export/codebook.md", response_class=Response,
-            responses=file_response("text/markdown", "every column and code, with wording"))
+            responses=file_response("text/markdown", "every column and code, with wording",
+                                    provenance=True))
 def export_codebook_markdown(study: StudyDep, db: SessionDep, who: InclusionDep) -> Response:
-    return attachment(console_service.exports(db, study, who).codebook_markdown(),
-                      f"study{study.id}_codebook.md", "text/markdown; charset=utf-8")
+    export = console_service.exports(db, study, who)
+    return attachment(export.codebook_markdown(), f"study{study.id}_codebook.md",
+                      "text/markdown; charset=utf-8", export.provenance)
 
 
 @router.get("/exports.zip", response_class=Response,
-            responses=file_response("application/zip", "every export and the codebook"))
+            responses=file_response("application/zip", "every export and the codebook",
+                                    provenance=True))
 def export_all(study: StudyDep, db: SessionDep, who: InclusionDep,
                include_private: Annotated[bool, Query(
                    description=f"add {PRIVATE_EXPORT}.csv (external IDs; left out by "
@@ -62,4 +68,5 @@ def export_all(study: StudyDep, db: SessionDep, who: InclusionDep,
         if include_private:
             archive.writestr(f"study{study.id}/{PRIVATE_EXPORT}.csv",
                              to_csv(private_participants(export)))
-    return attachment(buffer.getvalue(), f"study{study.id}_exports.zip", "application/zip")
+    return attachment(buffer.getvalue(), f"study{study.id}_exports.zip", "application/zip",
+                      export.provenance)

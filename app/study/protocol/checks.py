@@ -24,10 +24,19 @@ from app.study.protocol.schema import (
     PreferenceSpec,
     Protocol,
     ProtocolError,
+    RecruitmentSpec,
     TLXSpec,
     TrainingSpec,
 )
 from app.study.questionnaires import PLACEMENT
+
+#: The columns of ``participants.csv`` and ``participants_private.csv`` (the codebook's and
+#: ``app.analysis.private``'s; a test keeps them equal): a kept join-link parameter becomes a
+#: column of the private export beside them, so it may not take one of their names.
+PARTICIPANT_COLUMNS = ("participant", "label", "status", "is_test", "order_index",
+                       "condition_order", "language", "created_at", "last_activity_at",
+                       "steps_answered", "time_on_task_s", "completed", "outcome",
+                       "attention_failures", "external_id", "completion_code")
 
 
 def protocol_from_dict(data: Any, source: str = "protocol",
@@ -152,6 +161,8 @@ def _cross_checks(s: Mapping[str, Any], base_dir: str | Path | None) -> list[str
             and recruitment.completion_url != completion.url):
         problems.append("recruitment.completion_url: differs from completion.url; give the URL "
                         "once, as completion.url")
+    if recruitment is not None:
+        problems.extend(_check_keep_parameters(recruitment))
     # instructions
     seen: set[str] = set()
     for i, page in enumerate(s.get("instructions", [])):
@@ -177,6 +188,30 @@ def _cross_checks(s: Mapping[str, Any], base_dir: str | Path | None) -> list[str
                                   "closing")}
     if "tlx" in s and training is not None and "questionnaires" in s:
         problems.extend(_check_tlx(s["tlx"], schedule))
+    return problems
+
+
+def _check_keep_parameters(recruitment: RecruitmentSpec) -> list[str]:
+    """Each kept parameter names a column of its own: not a participant column, not the ID
+    parameter (kept already, as ``external_id``), not another kept one. Names are compared
+    without case, as SPSS and Excel compare column names."""
+    problems: list[str] = []
+    first: dict[str, int] = {}
+    for i, name in enumerate(recruitment.keep_parameters):
+        path = f"recruitment.keep_parameters.{i}"
+        key = name.lower()
+        if key in PARTICIPANT_COLUMNS:
+            problems.append(f"{path}: {name!r} is the name of a column of participants.csv or "
+                            f"participants_private.csv; a kept parameter is exported as a "
+                            f"column of its own, so give it another name")
+        elif key == recruitment.id_parameter.lower():
+            problems.append(f"{path}: {name!r} is recruitment.id_parameter, kept already as "
+                            f"external_id")
+        elif key in first:
+            problems.append(f"{path}: {name!r} is listed already as keep_parameters."
+                            f"{first[key]} ({recruitment.keep_parameters[first[key]]!r}); names "
+                            f"must differ beyond upper and lower case")
+        first.setdefault(key, i)
     return problems
 
 

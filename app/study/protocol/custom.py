@@ -118,6 +118,10 @@ def item_problems(item: CustomItem, path: str) -> list[str]:
         twice = sorted({o for i, o in enumerate(item.options) if o in item.options[:i]})
         if twice:
             problems.append(f"{path}.options: listed more than once: {twice}")
+    if isinstance(item, MultiItem):
+        # The wide export joins the options ticked with ';', so one must not hold it.
+        problems += [f"{path}.options.{k}: {o!r} contains ';', which separates a multi's "
+                     "options in the wide export" for k, o in enumerate(item.options) if ";" in o]
     if isinstance(item, LikertItem) and item.attention is not None and not \
             1 <= item.attention <= item.points:
         problems.append(f"{path}.attention: {item.attention} is not one of the answers 1-"

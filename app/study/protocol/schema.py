@@ -302,8 +302,10 @@ class RecruitmentSpec(_Model):
     #: A session not finished this long after its first step ends as timed out (None: never).
     time_limit_minutes: float | None = Field(default=None, gt=0)
     #: Join-link parameters kept with the external ID (exported only in the private export).
+    #: Each name is checked against the others and the participant columns at its own path
+    #: (``app.study.protocol.checks``).
     keep_parameters: Annotated[list[Annotated[str, StringConstraints(
-        pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=60)]], AfterValidator(_unique),
+        pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=60)]],
         Field(max_length=10)] = ["STUDY_ID", "SESSION_ID"]
 
 

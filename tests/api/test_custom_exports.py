@@ -1,0 +1,166 @@
+"""A protocol's own items in the wide export and its codebook, the provenance every single
+download carries, and kept join-link parameters that would clash with a column (a 422)."""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import io
+import json
+import zipfile
+
+import pandas as pd
+import pytest
+import yaml
+
+from app.analysis.codebook import columns
+from app.analysis.private import PRIVATE_COLUMNS
+from app.study.protocol.checks import PARTICIPANT_COLUMNS
+from tests.api.conftest import AUTH, make_bot, run_to_end
+from tests.api.test_outcomes import DEMOGRAPHICS, GOOD, YAML, _csv, _join, _post, _protocol
+
+#: The multi answered out of the options' order: the wide column lists them in that order.
+ANSWERS = {**GOOD, "check_1": "Rarely", "liked": ["Robot", "Clips"]}
+
+
+def _study_of(client, data: dict) -> dict:
+    stored = client.post("/api/protocols", content=yaml.safe_dump(data), headers=YAML)
+    assert stored.status_code == 201, stored.text
+    study = client.post("/api/studies", json={"protocol": stored.json()["id"]}, headers=AUTH)
+    assert study.status_code == 201, study.text
+    return {**study.json(), "protocol_id": stored.json()["id"]}
+
+
+def _wide_study(client) -> dict:
+    """After consent demographics and every item type; the same page after each condition."""
+    data = _protocol(screening={})
+    data["questionnaires"]["after_condition"] = ["experience"]
+    return _study_of(client, data)
+
+
+def test_every_typed_item_is_a_wide_column_with_its_codebook_entry(client):
+    study = _wide_study(client)
+    pids = {}
+    # One answers the first page and stops; one ticks nothing; one finishes the session.
+    for pid, answers in (("p_some", ANSWERS), ("p_none", {**ANSWERS, "liked": []})):
+        token = _join(client, study, pid)
+        assert _post(client, token, {"ack": True}).status_code == 200
+        assert _post(client, token, {"answers": {**DEMOGRAPHICS, "age": 33}}).status_code == 200
+        assert _post(client, token, {"answers": answers}).status_code == 200
+        pids[pid] = token
+    finished = _join(client, study, "p_all")
+    assert _post(client, finished, {"ack": True}).status_code == 200
+    assert _post(client, finished, {"answers": DEMOGRAPHICS}).status_code == 200
+    assert _post(client, finished, {"answers": {**ANSWERS, "hours": 7}}).status_code == 200
+    run_to_end(client, finished, make_bot("vase_pilot", seed=3))
+    assert client.get(f"/api/session/{finished}/step").json()["outcome"] == "completed"
+
+    private = _csv(client, study["id"], "participants_private").set_index("external_id")
+    ids = private["participant"].to_dict()
+    response = client.get(f"/api/studies/{study['id']}/export/wide.csv", headers=AUTH)
+    wide = pd.read_csv(io.StringIO(response.text)).set_index("participant")
+    some, none, done = (wide.loc[ids[p]] for p in ("p_some", "p_none", "p_all"))
+    # After consent: <questionnaire>_<item>; numbers as numbers, a choice as its text.
+    assert some["demographics_age"] == 33 and done["demographics_age"] == DEMOGRAPHICS["age"]
+    assert some["demographics_gender"] == DEMOGRAPHICS["gender"]
+    assert some["demographics_robot_experience"] == DEMOGRAPHICS["robot_experience"]
+    assert (some["experience_comfort"], some["experience_effort"]) == (3, 2.5)
+    assert some["experience_check_1"] == "Rarely" and done["experience_hours"] == 7
+    # A multi: the options ticked in the options' order, and one 0/1 column per option.
+    assert some["experience_liked"] == "Clips;Robot"
+    assert [some[f"experience_liked_{k}"] for k in (1, 2, 3)] == [1, 0, 1]
+    assert pd.isna(none["experience_liked"])  # none ticked: an empty cell ...
+    assert [none[f"experience_liked_{k}"] for k in (1, 2, 3)] == [0, 0, 0]  # ... told apart
+    # Free text stays in the long table: it is not a variable, and it may identify.
+    assert not {"experience_remarks", "demographics_gender_self"} & set(wide.columns)
+    # Not in the old, wrong place (a page after consent is not a closing questionnaire).
+    assert not [c for c in wide.columns if c.startswith("closing_experience")]
+    # After each condition: <condition>_<questionnaire>_<item>, for the one who got there.
+    conditions = [c["name"] for c in _protocol()["conditions"]]
+    for c in conditions:
+        assert pd.isna(some[f"{c}_experience_check_1"])
+        assert isinstance(done[f"{c}_experience_check_1"], str)
+        assert done[f"{c}_experience_comfort"] in range(1, 6)
+        ticked = [done[f"{c}_experience_liked_{k}"] for k in (1, 2, 3)]
+        assert set(ticked) <= {0, 1}
+        options = ["Clips", "Questions", "Robot"]
+        joined = done[f"{c}_experience_liked"]
+        assert (joined if isinstance(joined, str) else "") == ";".join(
+            o for o, t in zip(options, ticked, strict=True) if t)
+    # Every column is in the codebook, with its type; the wide table's header is its order.
+    codebook = _csv(client, study["id"], "codebook")
+    documented = codebook[(codebook["table"] == "wide") & (codebook["code"] == "")]
+    assert list(documented["column"]) == list(response.text.splitlines()[0].split(","))
+    types = documented.set_index("column")["type"]
+    assert types["demographics_age"] == "integer" and types["experience_effort"] == "number"
+    assert types["experience_check_1"] == "string" and types["experience_liked"] == "string"
+    assert types["experience_liked_2"] == "integer"
+    about = documented.set_index("column")["description"]
+    assert "attention check, expected answer Rarely" in about["experience_check_1"]
+    assert "Never; Rarely; Often; Always" in about["experience_check_1"]
+    assert "'Questions'" in about["experience_liked_2"]
+    assert f"{conditions[0]}, after" in about[f"{conditions[0]}_experience_hours"]
+
+
+def test_a_multi_option_with_a_semicolon_is_a_422_at_the_option(client):
+    data = _protocol()
+    data["custom_questionnaires"][0]["items"][3]["options"][1] = "Questions; answers"
+    response = client.post("/api/protocols", content=yaml.safe_dump(data), headers=YAML)
+    assert response.status_code == 422, response.text
+    errors = {tuple(e["loc"]): e["msg"] for e in response.json()["errors"]}
+    assert "';'" in errors[("body", "custom_questionnaires", 0, "items", 3, "options", 1)]
+
+
+def test_each_single_download_says_where_it_came_from(client):
+    study = _study_of(client, _protocol())
+    _post(client, _join(client, study, "p_one"), {"ack": True})
+    archive = client.get(f"/api/studies/{study['id']}/exports.zip", headers=AUTH)
+    with zipfile.ZipFile(io.BytesIO(archive.content)) as z:
+        in_zip = json.loads(z.read(f"study{study['id']}/provenance.json"))
+    document = client.get(f"/api/protocols/{study['protocol_id']}", headers=AUTH).json()
+    frozen = json.dumps(document["protocol"], sort_keys=True, separators=(",", ":"))
+    assert in_zip["protocol_sha256"] == hashlib.sha256(frozen.encode()).hexdigest()
+    expected = {k: v for k, v in in_zip.items() if k != "exported_at"}
+    assert expected["study"] == study["id"] and expected["package_version"]
+    for name in ("participants.csv", "wide.csv", "participants_private.csv", "codebook.md"):
+        response = client.get(f"/api/studies/{study['id']}/export/{name}", headers=AUTH)
+        assert response.status_code == 200, response.text
+        header = json.loads(response.headers["X-AFS-Provenance"])
+        assert header.pop("exported_at")  # each download has its own time
+        assert header == expected
+    # The file itself is plain CSV: its first line is the header row.
+    wide = client.get(f"/api/studies/{study['id']}/export/participants.csv", headers=AUTH)
+    assert wide.text.splitlines()[0].startswith("participant,label,status")
+    assert json.loads(archive.headers["X-AFS-Provenance"])["protocol_sha256"] == \
+        hashlib.sha256(frozen.encode()).hexdigest()
+    # Another protocol, another hash.
+    other = copy.deepcopy(_protocol())
+    other["title"] = "Another title"
+    other["id"] = "outcomes_other"
+    second = _study_of(client, other)
+    response = client.get(f"/api/studies/{second['id']}/export/steps.csv", headers=AUTH)
+    assert json.loads(response.headers["X-AFS-Provenance"])["protocol_sha256"] != \
+        hashlib.sha256(frozen.encode()).hexdigest()
+
+
+@pytest.mark.parametrize(("kept", "index", "words"), [
+    (["STUDY_ID", "study_id"], 1, ("listed already as keep_parameters.0",)),
+    (["SESSION_ID", "outcome"], 1, ("'outcome'", "participants")),
+    (["Language"], 0, ("'Language'", "column")),
+    (["participant", "STUDY_ID"], 0, ("'participant'",)),
+    (["completion_code"], 0, ("'completion_code'",)),
+    (["prolific_pid"], 0, ("id_parameter", "external_id")),
+])
+def test_a_kept_parameter_that_clashes_with_a_column_is_a_422_at_it(client, kept, index, words):
+    data = _protocol(recruitment={"keep_parameters": kept})
+    response = client.post("/api/protocols", content=yaml.safe_dump(data), headers=YAML)
+    assert response.status_code == 422, response.text
+    errors = {tuple(e["loc"]): e["msg"] for e in response.json()["errors"]}
+    message = errors[("body", "recruitment", "keep_parameters", index)]
+    assert all(w in message for w in words), message
+    assert len(errors) == 1, errors
+
+
+def test_the_reserved_names_are_the_participant_columns():
+    """The protocol check's list is the export's columns (the check cannot import them)."""
+    assert set(PARTICIPANT_COLUMNS) == set(columns("participants")) | set(PRIVATE_COLUMNS)
