@@ -1,6 +1,10 @@
 """A protocol's own questionnaire in a real browser, at a desktop and a phone size: demographics
 after consent, an item of every type with an attention check, a reload that keeps every answer,
-the decline and the screen-out pages; axe-core finds nothing on any of them.
+the decline, the screen-out and the time-out pages; axe-core finds nothing on any of them.
+
+The time limit is driven by the session's recorded start, not by waiting: the test moves the
+``started_at`` of the participant's stored state back (what the server's clock would show that
+many minutes later), then the page's next request meets the limit.
 
 Screenshots of each new kind of page go to ``tests/artifacts/custom_items/``.
 """
@@ -8,11 +12,18 @@ Screenshots of each new kind of page go to ``tests/artifacts/custom_items/``.
 from __future__ import annotations
 
 import copy
+import io
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
+import pandas as pd
 import pytest
 import yaml
+from sqlalchemy import select
+from sqlalchemy.orm import Session
 
+from app.db.engine import make_engine
+from app.db.models import Participant
 from app.study.protocol import PROTOCOL_DIR
 from app.study.wording import OUTCOMES
 from tests.e2e.conftest import fresh_folder
@@ -44,14 +55,47 @@ def folder() -> Path:
     return fresh_folder("custom_items")
 
 
-@pytest.fixture(scope="module")
-def study_id(server) -> int:
-    stored = server.api.post("/api/protocols", content=yaml.safe_dump(_protocol()),
+#: The timed protocol's limit (minutes) and its time-out code.
+LIMIT, LATE = 30, "LATE"
+
+
+def _timed_protocol() -> dict:
+    data = _protocol()
+    data.update(id="custom_items_timed", recruitment={"time_limit_minutes": LIMIT})
+    data["completion"] = {**data["completion"], "timed_out": {"code": LATE}}
+    return data
+
+
+def _study(server, data: dict) -> int:
+    stored = server.api.post("/api/protocols", content=yaml.safe_dump(data),
                              headers={"Content-Type": "application/yaml"})
     assert stored.status_code == 201, stored.text
     study = server.api.post("/api/studies", json={"protocol": stored.json()["id"]})
     assert study.status_code == 201, study.text
     return study.json()["id"]
+
+
+@pytest.fixture(scope="module")
+def study_id(server) -> int:
+    return _study(server, _protocol())
+
+
+@pytest.fixture(scope="module")
+def timed_study_id(server) -> int:
+    return _study(server, _timed_protocol())
+
+
+def _started_minutes_ago(server, token: str, minutes: float) -> None:
+    """Move the session's start back, as if ``minutes`` had passed since its first step."""
+    engine = make_engine(f"sqlite:///{server.data_dir / 'study.db'}")
+    try:
+        with Session(engine) as session, session.begin():
+            participant = session.scalars(select(Participant).where(
+                Participant.token == token)).one()
+            start = datetime.now(UTC) - timedelta(minutes=minutes)
+            participant.state = {**participant.state, "started_at": start.isoformat()}
+    finally:
+        engine.dispose()
 
 
 def _participant(server, study_id: int) -> dict:
@@ -138,5 +182,45 @@ def test_every_item_type_and_each_ending_in_the_browser(server, browser, study_i
         assert OUTCOMES["screened_out"] in page.inner_text("#step")
         _check_page(page, axe_source, folder, f"{viewport}-done-screened_out")
         assert not page.js_errors
+    finally:
+        context.close()
+
+
+@pytest.mark.parametrize("viewport", list(VIEWPORTS))
+def test_the_time_left_and_the_time_out_in_the_browser(server, browser, timed_study_id, folder,
+                                                       axe_source, viewport):  # noqa: F811
+    context, page = open_viewport(browser, viewport)
+    try:
+        late = _participant(server, timed_study_id)
+        token, bot = late["token"], make_bot("vase_pilot", seed=5)
+        page.goto(late["url"])
+        consent = server.step(token)
+        wait_for_step(page, consent["step_id"])
+        assert page.is_hidden("#time-left")  # plenty of time: nothing shown
+        answer_on_page(page, consent, {"ack": True})
+        # Four minutes left: every step says so.
+        _started_minutes_ago(server, token, LIMIT - 4)
+        page.reload()
+        step = server.step(token)
+        assert step["kind"] == "questionnaire" and 0 < step["time_left_seconds"] <= 4 * 60
+        wait_for_step(page, step["step_id"])
+        page.wait_for_selector("#time-left:not([hidden])")
+        assert page.inner_text("#time-left") == "Time left: 4 min"
+        _check_page(page, axe_source, folder, f"{viewport}-time-left")
+        # The limit passes while the page is open: its answer meets the time-out.
+        _started_minutes_ago(server, token, LIMIT + 1)
+        answer_on_page(page, step, bot.answer(step))
+        page.wait_for_selector('#step[data-kind="done"]')
+        text = page.inner_text("#step")
+        assert OUTCOMES["timed_out"] in text and LATE in text
+        assert page.is_hidden("#time-left")
+        _check_page(page, axe_source, folder, f"{viewport}-done-timed_out")
+        assert not page.js_errors
+        # In the exports: timed out, and the answer that came too late is not kept.
+        participants = pd.read_csv(io.StringIO(server.export(timed_study_id, "participants")))
+        row = participants.set_index("participant").loc[late["id"]]
+        assert (row["outcome"], bool(row["completed"])) == ("timed_out", False)
+        answers = pd.read_csv(io.StringIO(server.export(timed_study_id, "questionnaires")))
+        assert late["id"] not in set(answers["participant"])
     finally:
         context.close()
