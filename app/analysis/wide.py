@@ -50,12 +50,15 @@ _RESULTS = {"nse_penalty": "NSE penalty of the learned policy (5 per mild + 10 p
             "queries": "queries asked"}
 _BASE = (("participant", "integer", "participant id"),
          ("label", "string", "the experimenter's label"),
-         ("status", "string", "active, paused, withdrawn or completed (withdrawn participants "
-                              "are left out unless included: include_withdrawn)"),
+         ("status", "string", "active, paused, withdrawn, or how the session ended (withdrawn "
+                              "participants are left out unless included: "
+                              "include_withdrawn)"),
          ("is_test", "boolean", "a test participant (left out unless included: include_test)"),
          ("order_index", "integer", "0-based index of the condition order"),
          ("condition_order", "string", "conditions in the order met, separated by '>'"),
          ("completed", "boolean", "reached the end of the session"),
+         ("outcome", "string", "how the session ended: completed, no_consent, screened_out or "
+                               "timed_out (as participants.csv); empty while it runs"),
          ("time_on_task_s", "number", "seconds from the first answer to the last"))
 
 

@@ -60,6 +60,7 @@ def test_every_typed_item_is_a_wide_column_with_its_codebook_entry(client):
     response = client.get(f"/api/studies/{study['id']}/export/wide.csv", headers=AUTH)
     wide = pd.read_csv(io.StringIO(response.text)).set_index("participant")
     some, none, done = (wide.loc[ids[p]] for p in ("p_some", "p_none", "p_all"))
+    assert done["outcome"] == "completed" and pd.isna(some["outcome"])
     # After consent: <questionnaire>_<item>; numbers as numbers, a choice as its text.
     assert some["demographics_age"] == 33 and done["demographics_age"] == DEMOGRAPHICS["age"]
     assert some["demographics_gender"] == DEMOGRAPHICS["gender"]
