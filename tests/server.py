@@ -47,6 +47,9 @@ class ServerProcess:
                     "AFS_DATA_DIR": str(self.data_dir), "AFS_BASE_URL": self.url,
                     "NO_PROXY": "127.0.0.1,localhost", "PYTHONUNBUFFERED": "1", **(env or {})}
         self.env.pop("AFS_DATABASE_URL", None)
+        # On PostgreSQL `serve` starts two processes per core by default; two are enough to test
+        # several processes, and each one more imports the engine again on a 2-core CI machine.
+        self.env.setdefault("AFS_WORKERS", "2" if database_url.startswith("postgresql") else "1")
         self.args = [sys.executable, "-m", "app.cli", "serve", "--port", str(self.port),
                      "--database-url", database_url, "--no-demo", *extra_args]
         self.cwd = cwd

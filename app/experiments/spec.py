@@ -74,7 +74,7 @@ AXES: dict[str, tuple[str, tuple[str, ...] | None]] = {
 }
 
 #: ``--quick``: every domain, method and plot, few trials (small enough for CI).
-QUICK: dict[str, Any] = {"trials": 3, "stopping": ("budget", "kld"),
+QUICK: dict[str, Any] = {"trials": 2, "stopping": ("budget", "kld"),
                          "clustering": ("kmeans", "kcenters"), "clusters": (3, 2),
                          "utility": ("paper", "numerator")}
 DEFAULTS: dict[str, Any] = {"domains": DOMAIN_NAMES, "methods": PAPER_METHODS,
