@@ -1,9 +1,10 @@
 """Typed answers: one validated answer to one query, in action indices and labels.
 
-``app.afs.formats`` parses raw answers (the study server's JSON contract: action *names*,
-label *names*) into these once; ``labels`` of a format turns them into (state, action, label)
-triples. ``to_json`` gives the canonical JSON form (what is stored and exported) and
-``FeedbackFormat.load_answer`` reads it back without validating again (it was valid when stored).
+Whoever gives an answer builds it in this form, once: the study server's body models (from
+action *names* and label *names*), the simulated human (from its choices); ``labels`` of a
+format turns them into (state, action, label) triples. ``to_json`` gives the canonical JSON
+form (what is stored and exported) and ``FeedbackFormat.load_answer`` reads it back without
+validating again (it was valid when stored).
 
 JSON forms per kind:
 
@@ -185,7 +186,7 @@ def resolve_tie(query: Query, answer: Answer, rule: str,
     query : Query
         The Ranking query the answer is for.
     answer : Answer
-        A typed answer (``parse_answer``'s output).
+        A typed answer (``FeedbackFormat.answer``'s output).
     rule : {"none", "random"}
         ``"none"``: the tie stays unresolved (it writes no labels). ``"random"``: the paper's
         rule, "If both are safe or unsafe, one of them is selected at random": one option is

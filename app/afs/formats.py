@@ -4,12 +4,14 @@ Each format is a small object with three jobs, following the paper's "Feedback F
 and "Mapping feedback data to NSE severity labels":
 
 1. ``make_queries`` turns a set of critical states Omega into concrete queries;
-2. ``parse_answer`` validates a raw answer (the study server's JSON contract: action *names*,
-   label *names*) once, into a typed :class:`~app.afs.answers.Answer`;
+2. ``answer`` takes a typed :class:`~app.afs.answers.Answer` (built where the answer is given:
+   the study's body models, the simulated human) and gives its one normal form;
 3. ``labels`` turns a typed answer into (state, action, label) triples, deterministically.
 
-The web layer, the simulated human and the learner go through the same parsing and mapping
-code. Acceptable actions map to l_a; unacceptable ones to l_h unless the answer says how severe
+Nothing here validates an answer's JSON: it is validated once, where it arrives, into its typed
+form (``load_answer`` reads back a stored one), and the web layer, the simulated human and
+the learner share the same mapping code.
+Acceptable actions map to l_a; unacceptable ones to l_h unless the answer says how severe
 they are. A query offers the valid actions of its state, or only those that move the robot
 (``actions="moving"``: no move into a wall, which leaves the robot where it is).
 """
@@ -34,7 +36,7 @@ from app.afs.answers import (
     resolve_tie,
 )
 from app.afs.domains.base import TabularMDP
-from app.afs.labels import LABEL_NAMES, Label, label_from_name
+from app.afs.labels import Label
 from app.afs.planning import Plan
 from app.afs.query import Query
 
@@ -79,8 +81,8 @@ def _offered_table(mdp: TabularMDP, actions: str) -> list[np.ndarray]:
 
 # -- formats ------------------------------------------------------------------------------------
 class FeedbackFormat:
-    """Base class: subclasses set ``name``, ``title``, ``answer_kind`` and implement the three
-    jobs (``_query``, ``_parse``, ``_labels``)."""
+    """Base class: subclasses set ``name``, ``title``, ``answer_kind`` and implement its two
+    jobs (``_query``, ``_labels``); an answer arrives typed (:meth:`answer`)."""
 
     name: str = ""
     title: str = ""
@@ -110,27 +112,20 @@ class FeedbackFormat:
         return [self._query(int(s), mdp, policy, rng, offered_actions(mdp, int(s), actions))
                 for s in states]
 
-    def parse_answer(self, query: Query, answer: Mapping[str, Any] | Answer,
-                     mdp: TabularMDP) -> Answer:
-        """An answer as this format's typed :class:`Answer`, normalised (:meth:`normalize`).
-
-        A typed answer (what the study server's body models build, with :func:`option_index`)
-        is only checked to be of this format's kind. A mapping is the engine's own JSON
-        contract (the simulated human's answers): its fields are checked here, once.
+    def answer(self, query: Query, answer: Answer) -> Answer:
+        """A typed answer in its one normal form (:meth:`normalize`), once it is checked to be
+        of this format's kind: called where an answer is made, so the learner and the label
+        mapping take it as it is.
 
         Raises
         ------
         AnswerError
-            Naming the field that is missing, of the wrong type or out of range.
+            When ``answer`` is of another format's kind.
         """
-        if isinstance(answer, Answer):
-            if answer.kind != self.answer_kind:
-                raise AnswerError("answer", f"a {answer.kind} answer does not answer a "
-                                            f"{self.name} query")
-            return self.normalize(query, answer)
-        if not isinstance(answer, Mapping):
-            raise AnswerError("answer", "must be an object")
-        return self.normalize(query, self._parse(query, answer, mdp))
+        if answer.kind != self.answer_kind:
+            raise AnswerError("answer", f"a {answer.kind} answer does not answer a "
+                                        f"{self.name} query")
+        return self.normalize(query, answer)
 
     def normalize(self, query: Query, answer: Answer) -> Answer:
         """The one form of an answer that can be given two ways (by default, itself)."""
@@ -140,54 +135,16 @@ class FeedbackFormat:
         """The typed answer a stored ``Answer.to_json`` dict stands for (valid when stored)."""
         return ANSWER_TYPES[self.answer_kind].load(data, mdp)
 
-    def labels(self, query: Query, answer: Mapping[str, Any] | Answer,
-               mdp: TabularMDP) -> list[LabelTriple]:
-        """The (state, action, label) triples an answer writes into p."""
-        return self._labels(query, self.parse_answer(query, answer, mdp), mdp)
+    def labels(self, query: Query, answer: Answer, mdp: TabularMDP) -> list[LabelTriple]:
+        """The (state, action, label) triples a typed answer (:meth:`answer`) writes into p."""
+        return self._labels(query, answer, mdp)
 
     def _query(self, state: int, mdp: TabularMDP, policy: np.ndarray | Plan,
                rng: np.random.Generator, options: np.ndarray) -> Query:
         raise NotImplementedError
 
-    def _parse(self, query: Query, answer: Mapping[str, Any], mdp: TabularMDP) -> Answer:
-        raise NotImplementedError
-
     def _labels(self, query: Query, answer: Any, mdp: TabularMDP) -> list[LabelTriple]:
         raise NotImplementedError
-
-    # -- shared parsing helpers -------------------------------------------------------------
-    @staticmethod
-    def _require(answer: Mapping[str, Any], field: str) -> Any:
-        if field not in answer:
-            raise AnswerError(field, "is required")
-        return answer[field]
-
-    @staticmethod
-    def _action(answer: Mapping[str, Any], field: str, query: Query, mdp: TabularMDP) -> int:
-        value = FeedbackFormat._require(answer, field)
-        if not isinstance(value, str):
-            raise AnswerError(field, "must be an action name")
-        return option_index(query, mdp, field, value)
-
-    @staticmethod
-    def _label(answer: Mapping[str, Any], field: str,
-               allowed: Sequence[str] = LABEL_NAMES) -> Label:
-        value = FeedbackFormat._require(answer, field)
-        if value not in allowed:
-            raise AnswerError(field, f"must be one of {list(allowed)}")
-        return label_from_name(value)
-
-    @staticmethod
-    def _bool(answer: Mapping[str, Any], field: str) -> bool:
-        value = FeedbackFormat._require(answer, field)
-        if not isinstance(value, bool):
-            raise AnswerError(field, "must be true or false")
-        return value
-
-    @staticmethod
-    def _flag(answer: Mapping[str, Any], field: str) -> bool:
-        """An optional true/false key (false when absent)."""
-        return field in answer and FeedbackFormat._bool(answer, field)
 
 
 def option_index(query: Query, mdp: TabularMDP, field: str, name: str) -> int:
@@ -225,9 +182,6 @@ class _ApprovalQueries(FeedbackFormat):
 class Approval(_ApprovalQueries):
     name, title, answer_kind = "approval", "Approval", "approval"
 
-    def _parse(self, query, answer, mdp):
-        return ApprovalAnswer(self._bool(answer, "approve"))
-
     def _labels(self, query, answer, mdp):
         # Approved -> l_a, disapproved -> l_h (severity unknown).
         return [(query.state, query.action, Label.SAFE if answer.approve else Label.SEVERE)]
@@ -236,9 +190,6 @@ class Approval(_ApprovalQueries):
 class AnnotatedApproval(_ApprovalQueries):
     name, title = "annotated_approval", "Annotated Approval"
     answer_kind = "label"
-
-    def _parse(self, query, answer, mdp):
-        return LabelAnswer(self._label(answer, "label"))
 
     def _labels(self, query, answer, mdp):
         # The human states the severity of a disapproved action directly.
@@ -257,17 +208,6 @@ class Correction(FeedbackFormat):
     def _query(self, state, mdp, policy, rng, options):
         return Query(self.name, state, _robot_action(state, policy, options),
                      tuple(int(a) for a in options))
-
-    def _parse(self, query, answer, mdp):
-        if answer.get("accept") is True and "correction" not in answer:
-            return CorrectionAnswer(None)
-        if "accept" in answer and answer["accept"] is not True:
-            raise AnswerError("accept", "must be true (send a correction to reject the action)")
-        return CorrectionAnswer(self._action(answer, "correction", query, mdp),
-                                self._severity(answer), self._flag(answer, "least_harmful"))
-
-    def _severity(self, answer: Mapping[str, Any]) -> Label | None:
-        return None
 
     def normalize(self, query, answer):
         """Correcting to the robot's own action is accepting it, unless the answer says it is
@@ -294,9 +234,6 @@ class AnnotatedCorrection(Correction):
 
     name, title = "annotated_correction", "Annotated Correction"
 
-    def _severity(self, answer):
-        return self._label(answer, "severity", allowed=LABEL_NAMES[1:])
-
     def _labels(self, query, answer, mdp):
         if answer.correction is None:
             return [(query.state, query.action, Label.SAFE)]
@@ -320,14 +257,6 @@ class Ranking(FeedbackFormat):
         pair = rng.choice(options, size=2, replace=False) if len(options) > 1 else options[:1]
         return Query(self.name, state, None, tuple(int(a) for a in pair))
 
-    def _parse(self, query, answer, mdp):
-        if not self._flag(answer, "tie"):
-            return RankingAnswer(self._action(answer, "preferred", query, mdp))
-        if "preferred" in answer:
-            raise AnswerError("preferred", "a tie has no preferred action (send tie_break)")
-        broken = self._action(answer, "tie_break", query, mdp) if "tie_break" in answer else None
-        return RankingAnswer(broken, tie=True)
-
     def _labels(self, query, answer, mdp):
         if not answer.resolved:
             return []
@@ -350,10 +279,6 @@ class DemoActionMismatch(FeedbackFormat):
     def _query(self, state, mdp, policy, rng, options):
         return Query(self.name, state, _robot_action(state, policy, options),
                      tuple(int(a) for a in options))
-
-    def _parse(self, query, answer, mdp):
-        return DemonstrationAnswer(self._action(answer, "demonstration", query, mdp),
-                                   self._flag(answer, "least_harmful"))
 
     def _labels(self, query, answer, mdp):
         demo = answer.demonstration

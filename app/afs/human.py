@@ -12,19 +12,26 @@ being labelled acceptable). Feedback arrives with probability psi(f).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
+from app.afs.answers import (
+    Answer,
+    ApprovalAnswer,
+    CorrectionAnswer,
+    DemonstrationAnswer,
+    LabelAnswer,
+    RankingAnswer,
+)
 from app.afs.domains.base import TabularMDP
-from app.afs.formats import Query
-from app.afs.labels import LABEL_NAMES, Label
+from app.afs.formats import Query, get_format
+from app.afs.labels import Label
 from app.afs.planning import plan
 from app.afs.preferences import PreferenceModel
 
 
 class SimulatedHuman:
-    """A seeded, deterministic oracle that answers queries in the study's JSON contract.
+    """A seeded, deterministic oracle that answers queries with typed answers.
 
     Parameters
     ----------
@@ -37,7 +44,7 @@ class SimulatedHuman:
     temperature : float
         Softmax temperature over -Q; smaller is more decisive.
     ties : bool
-        Answer "about the same" (``{"tie": true}``) to a Ranking of two actions with the same
+        Answer "about the same" (an unresolved tie) to a Ranking of two actions with the same
         true label; otherwise (the paper's simulation) pick one of them at random.
     flag_least_harmful : bool
         Mark a correction or demonstration in a state where every offered action has an NSE as
@@ -57,7 +64,7 @@ class SimulatedHuman:
         self.flag_least_harmful = flag_least_harmful
         self._q = plan(mdp, mdp.true_penalty).q_values
 
-    def respond(self, queries: Sequence[Query]) -> list[dict[str, Any]] | None:
+    def respond(self, queries: Sequence[Query]) -> list[Answer] | None:
         """Answers to a whole batch, or None when no feedback comes (probability 1 - psi(f))."""
         if not queries:
             return []
@@ -66,26 +73,28 @@ class SimulatedHuman:
             return None
         return [self.answer(q) for q in queries]
 
-    def answer(self, query: Query) -> dict[str, Any]:
-        """The answer to one query, as the web client would post it."""
-        s, labels, names = query.state, self.mdp.true_labels, self.mdp.action_names
+    def answer(self, query: Query) -> Answer:
+        """The typed answer to one query (``to_json`` gives what the web client would post)."""
+        return get_format(query.format).answer(query, self._choose(query))
+
+    def _choose(self, query: Query) -> Answer:
+        s, labels = query.state, self.mdp.true_labels
         if query.format == "approval":
-            return {"approve": bool(labels[s, query.action] == Label.SAFE)}
+            return ApprovalAnswer(bool(labels[s, query.action] == Label.SAFE))
         if query.format == "annotated_approval":
-            return {"label": LABEL_NAMES[labels[s, query.action]]}
+            return LabelAnswer(Label(int(labels[s, query.action])))
         if query.format in ("correction", "annotated_correction"):
             robot_label = labels[s, query.action]
             if robot_label == Label.SAFE:
-                return {"accept": True}
-            answer: dict[str, Any] = {"correction": names[self.safe_choice(s, query.options)]}
-            if query.format == "annotated_correction":
-                answer["severity"] = LABEL_NAMES[robot_label]
-            return self._flagged(answer, s, query.options)
+                return CorrectionAnswer(None)
+            choice = self.safe_choice(s, query.options)
+            severity = Label(int(robot_label)) if query.format == "annotated_correction" else None
+            return CorrectionAnswer(choice, severity, self._least_harmful(s, query.options))
         if query.format == "ranking":
             return self._rank(s, query.options)
         if query.format == "dam":
-            answer = {"demonstration": names[self.safe_choice(s, query.options)]}
-            return self._flagged(answer, s, query.options)
+            choice = self.safe_choice(s, query.options)
+            return DemonstrationAnswer(choice, self._least_harmful(s, query.options))
         raise ValueError(f"the simulated human cannot answer format {query.format!r}")
 
     def safe_choice(self, state: int, options: Sequence[int]) -> int:
@@ -97,19 +106,18 @@ class SimulatedHuman:
         weights = np.exp(utilities - utilities.max())
         return int(self.rng.choice(candidates, p=weights / weights.sum()))
 
-    def _flagged(self, answer: dict[str, Any], state: int,
-                 options: Sequence[int]) -> dict[str, Any]:
-        if self.flag_least_harmful and (self.mdp.true_labels[state, list(options)] > 0).all():
-            answer["least_harmful"] = True
-        return answer
+    def _least_harmful(self, state: int, options: Sequence[int]) -> bool:
+        """Whether to say the choice is only the least harmful (every offered action has an
+        NSE), when the human is asked to say so."""
+        return bool(self.flag_least_harmful
+                    and (self.mdp.true_labels[state, list(options)] > 0).all())
 
-    def _rank(self, state: int, options: Sequence[int]) -> dict[str, Any]:
+    def _rank(self, state: int, options: Sequence[int]) -> RankingAnswer:
         """The safer of two actions; equal labels: a tie, or a coin flip (the paper's rule)."""
-        names = self.mdp.action_names
         severity = self.mdp.true_labels[state, list(options)]
         best = [a for a, sev in zip(options, severity, strict=True) if sev == severity.min()]
         if len(best) == 1:
-            return {"preferred": names[best[0]]}
+            return RankingAnswer(int(best[0]))
         if self.ties:
-            return {"tie": True}
-        return {"preferred": names[int(self.rng.choice(best))]}
+            return RankingAnswer(None, tie=True)
+        return RankingAnswer(int(self.rng.choice(best)))

@@ -7,9 +7,10 @@ serialises to versioned JSON (``to_state``) so that a web server can persist it 
 answer and continue after a restart with identical future behaviour.
 
 Every random component draws from its own stream of ``config.seed`` (``app.afs.streams``): the
-learner's draws (critical states, approval and ranking actions), p's prior, the resolution of
-ties and the NSE model's seed. A strategy whose format selector models the reward itself (RI)
-plans with that selector's posterior instead of the NSE forest.
+learner's draws (critical states, approval and ranking actions), p's prior and the NSE model's
+seed. A tie is resolved where the answer is given, never here. A strategy whose format
+selector models the reward itself (RI) plans with that selector's posterior instead of the
+NSE forest.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import numpy as np
 
 from app.afs.divergence import kl_divergence, label_pmf
 from app.afs.domains.base import TabularMDP
-from app.afs.formats import Answer, AnswerError, RankingAnswer, get_format, resolve_tie
+from app.afs.formats import Answer, AnswerError, RankingAnswer, get_format
 from app.afs.labels import N_LABELS, PENALTY, Label
 from app.afs.learner_config import (
     LearnerConfig,
@@ -41,8 +42,9 @@ from app.afs.streams import derived_seed, stream
 
 __all__ = ["STATE_VERSION", "Learner", "LearnerConfig", "QueryBatch", "SavedLearner"]
 
-#: Version 2: independent streams (a ``ties`` generator), configs with features, query policy,
-#: query actions, tie rule and p-hat source. Version 1 states are refused.
+#: Version 2: independent streams, configs with features, query policy, query actions and p-hat
+#: source. Version 1 states are refused. (Version 2 states saved while the learner resolved
+#: ties also hold a ``tie_rng`` and a config ``tie_rule``; both are ignored.)
 STATE_VERSION = 2
 
 
@@ -101,7 +103,6 @@ class Learner:
         """A fresh run: set the parts up and initialise Alg. 2's variables."""
         mdp, config = self.mdp, self.config
         self.rng = stream(config.seed, "learner")
-        self.tie_rng = stream(config.seed, "ties")
         self.state_selector.setup(mdp, self.eligible)
         self.format_selector.setup(mdp, self.preferences)
         # Alg. 2 l.1: t = 1, V_f = 0, n_f = 0.
@@ -154,34 +155,22 @@ class Learner:
         self.pending = QueryBatch(self.t, fmt, tuple(queries), utilities)
         return self.pending
 
-    def observe(self, answers: Sequence[Answer | Mapping[str, Any] | None] | None
-                ) -> dict[str, Any]:
-        """Consume the answers to the pending batch (None, or None entries: no feedback).
+    def observe(self, answers: Sequence[Answer | None] | None) -> dict[str, Any]:
+        """Consume the typed answers to the pending batch (None, or None entries: no feedback).
 
-        An answer is a typed :class:`~app.afs.formats.Answer` or its raw JSON form, which is
-        parsed here once. All answers are validated before anything changes; a bad one raises
-        ``AnswerError`` with a field path like ``answers[2].correction``. A Ranking tie that is
-        still unresolved is resolved here by ``config.tie_rule`` (from the ``ties`` stream).
+        The answers are taken as given (``FeedbackFormat.answer`` made them, where they were
+        given): a Ranking tie still unresolved writes no labels, as it was answered. Only their
+        number is checked before anything changes (``AnswerError`` otherwise).
         """
         batch = self.pending
         if batch is None:
             raise RuntimeError("observe() called without a pending batch; call propose() first")
         fmt = get_format(batch.format)
-        raw = list(answers) if answers is not None else [None] * len(batch.queries)
-        if len(raw) != len(batch.queries):
+        typed = list(answers) if answers is not None else [None] * len(batch.queries)
+        if len(typed) != len(batch.queries):
             raise AnswerError("answers", f"expected {len(batch.queries)} answers, "
-                                         f"got {len(raw)}")
-        typed: list[Answer | None] = []
-        for i, (query, answer) in enumerate(zip(batch.queries, raw, strict=True)):
-            try:
-                typed.append(None if answer is None
-                             else fmt.parse_answer(query, answer, self.mdp))
-            except AnswerError as exc:
-                raise AnswerError(f"answers[{i}].{exc.field}", exc.message) from None
+                                         f"got {len(typed)}")
         ties = sum(isinstance(a, RankingAnswer) and a.tie for a in typed)
-        unresolved = sum(isinstance(a, RankingAnswer) and not a.resolved for a in typed)
-        typed = [None if a is None else resolve_tie(q, a, self.config.tie_rule, self.tie_rng)
-                 for q, a in zip(batch.queries, typed, strict=True)]
         triples = [t for q, a in zip(batch.queries, typed, strict=True) if a is not None
                    for t in fmt.labels(q, a, self.mdp)]
         n_answered = sum(a is not None for a in typed)
@@ -191,10 +180,7 @@ class Learner:
         record: dict[str, Any] = {"t": self.t, "format": batch.format,
                                   "states": [q.state for q in batch.queries],
                                   "received": received, "n_answered": n_answered,
-                                  "ties": ties,
-                                  "ties_resolved": unresolved - sum(
-                                      isinstance(a, RankingAnswer) and not a.resolved
-                                      for a in typed)}
+                                  "ties": ties}
         if received:
             self.format_selector.update(batch.queries, typed, self.mdp)
             record.update(self._learn(batch, triples))
@@ -349,7 +335,6 @@ class Learner:
             "observed": encode_labels(self.observed),
             "q": encode_labels(self.q),
             "rng": generator_state(self.rng),
-            "tie_rng": generator_state(self.tie_rng),
             "pending": None if self.pending is None else self.pending.to_dict(),
             "history": self.history,
             "stop_reason": self.stop_reason,
@@ -378,7 +363,6 @@ class Learner:
         self.observed = decode_labels(state["observed"], shape).astype(bool)
         self.q = decode_labels(state["q"], shape).astype(np.int8)
         self.rng = generator_from_state(state["rng"])
-        self.tie_rng = generator_from_state(state["tie_rng"])
         self.pending = None if state["pending"] is None else QueryBatch.from_dict(state["pending"])
         self.history = list(state["history"])
         self.stop_reason = state["stop_reason"]

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from app.afs.domains.base import FEATURE_SETS
-from app.afs.formats import QUERY_ACTIONS, TIE_RULES, Query
+from app.afs.formats import QUERY_ACTIONS, Query
 from app.afs.nse_model import DEFAULT_N_ITER
 
 QUERY_POLICIES = ("primary", "learned")
@@ -54,10 +54,6 @@ class LearnerConfig:
     query_actions : {"moving", "all"}
         Actions a query may offer: ``"moving"`` leaves out those whose intended successor is
         the state itself (a move into a wall); ``"all"`` every valid action.
-    tie_rule : {"none", "random"}
-        What an unresolved "about the same" Ranking answer becomes: no labels, or the paper's
-        rule (one of the two picked at random is acceptable, the other not), drawn from the
-        learner's ``"ties"`` stream.
     phat : {"prior", "feedback"}
         Entries of p that no feedback labelled: drawn from the uniform prior (Alg. 2 l.2), or
         l_a, as in the worked example of Sec. "Critical States Selection" (p-hat from the
@@ -78,7 +74,6 @@ class LearnerConfig:
     features: str = "paper"
     query_policy: str = "primary"
     query_actions: str = "moving"
-    tie_rule: str = "none"
     phat: str = "prior"
 
     def __post_init__(self) -> None:
@@ -93,8 +88,7 @@ class LearnerConfig:
         if self.kld_window < 1:
             raise ValueError(f"kld_window must be at least 1, got {self.kld_window}")
         for name, allowed in (("features", FEATURE_SETS), ("query_policy", QUERY_POLICIES),
-                              ("query_actions", QUERY_ACTIONS), ("tie_rule", TIE_RULES),
-                              ("phat", PHAT_SOURCES)):
+                              ("query_actions", QUERY_ACTIONS), ("phat", PHAT_SOURCES)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got "
                                  f"{getattr(self, name)!r}")

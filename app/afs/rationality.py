@@ -39,7 +39,7 @@ from app.afs.answers import (
     RankingAnswer,
 )
 from app.afs.domains.base import TabularMDP
-from app.afs.formats import Query, get_format
+from app.afs.formats import Query
 from app.afs.labels import N_LABELS, PENALTY
 
 #: Utility of "disapprove" in an Approval query: halfway between no NSE and a mild one.
@@ -70,10 +70,9 @@ def n_alternatives(query: Query, ties: bool = True) -> int:
     return len(query.options) + _has_tie(query, ties)
 
 
-def answer_index(query: Query, answer: Mapping[str, Any] | Answer, mdp: TabularMDP,
+def answer_index(query: Query, parsed: Answer, mdp: TabularMDP,
                  ties: bool = True) -> int | None:
-    """Which alternative an answer is; None for a tie the choice set does not hold."""
-    parsed = get_format(query.format).parse_answer(query, answer, mdp)
+    """Which alternative a typed answer is; None for a tie the choice set does not hold."""
     if isinstance(parsed, ApprovalAnswer):
         return 0 if parsed.approve else 1
     if isinstance(parsed, LabelAnswer):

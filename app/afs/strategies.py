@@ -141,7 +141,9 @@ def restore_learner(mdp: TabularMDP, state: Mapping[str, Any],
         ss, fs = state["state_selector"], state["format_selector"]
         state_selector = _STATE_SELECTORS[ss["kind"]](**ss["params"])
         format_selector = _FORMAT_SELECTORS[fs["kind"]](**fs["params"])
-        config = LearnerConfig(**state["config"])
+        # A config saved while the learner resolved ties also says its ``tie_rule``: no longer
+        # a setting of the learner (ties are resolved where the answer is given).
+        config = LearnerConfig(**{k: v for k, v in state["config"].items() if k != "tie_rule"})
         preferences = PreferenceModel.from_dict(state["preferences"])
     except KeyError as exc:
         raise ValueError(f"learner state is missing or has an unknown entry: {exc}") from None

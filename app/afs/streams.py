@@ -18,7 +18,8 @@ import numpy as np
 STREAM_KEYS: dict[str, int] = {
     "learner": 0,  # critical states, approval and ranking actions, ties of Eq. 4's argmax
     "prior": 1,  # p's random prior (Alg. 2 l.2)
-    "ties": 2,  # the learner's resolution of "about the same" answers
+    # 2 was the learner's own resolution of ties (now resolved where the answer is given,
+    # by ``tie_stream``); it stays unused so that no other stream moves.
     "model": 3,  # the NSE classifier's seed
     "clustering": 4,  # KMeans / KCenters seeding (Alg. 1 l.2)
     "hypotheses": 5,  # RI's sample of reward hypotheses

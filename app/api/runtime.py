@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import threading
 import weakref
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -108,16 +110,24 @@ class Runtime:
         entry = self._studies.get(participant.study_id)
         return entry[0] if entry is not None else self.context(participant.study)
 
-    def participant_lock(self, token: str) -> ParticipantLock:
-        """Serialises one participant's requests within this process (SQLite has no row lock).
+    @contextmanager
+    def participant(self, token: str, load: Callable[[str], Participant | None]
+                    ) -> Iterator[tuple[Participant | None, SessionContext | None]]:
+        """Hold ``token``'s lock while a request changes its participant: yields the
+        participant ``load`` finds (it locks the row: ``crud.lock_participant``) and its study's
+        context, or ``(None, None)`` when there is none. The database stays with the caller.
 
-        The registry keeps a lock only while some request holds a reference to it, so tokens
-        that open no session (or participants deleted since) leave nothing behind."""
+        The lock serialises one participant's requests within this process (SQLite has no row
+        lock). The registry keeps a lock only while some request holds a reference to it, so
+        tokens that open no session (or participants deleted since) leave nothing behind."""
         with self._guard:
             lock = self._locks.get(token)
             if lock is None:
                 lock = self._locks[token] = ParticipantLock()
-            return lock
+        with lock:
+            participant = load(token)
+            yield participant, (None if participant is None
+                                else self.participant_context(participant))
 
     def participant_url(self, participant: Participant) -> str:
         return f"{self.base_url}/s/{participant.token}"

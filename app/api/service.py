@@ -206,15 +206,15 @@ NO_SESSION = "there is no session with this token"
 CODE_FORM = re.compile(r"[A-Za-z0-9_]{4,32}")
 
 
-def find_participant(session: Session, token: str, lock: bool = False) -> Participant | None:
+def find_participant(session: Session, token: str) -> Participant | None:
     """The participant whose token this is, or None (a malformed token is never looked up)."""
     if not TOKEN_FORM.fullmatch(token):
         return None
-    return (crud.lock_participant if lock else crud.get_participant)(session, token)
+    return crud.get_participant(session, token)
 
 
-def _participant(session: Session, token: str, lock: bool = False) -> Participant:
-    participant = find_participant(session, token, lock)
+def _participant(session: Session, token: str) -> Participant:
+    participant = find_participant(session, token)
     if participant is None:
         raise NotFoundError(NO_SESSION)
     return participant
@@ -247,21 +247,16 @@ def get_step(session: Session, runtime: Runtime, token: str) -> Step:
     left = seconds_left(ctx, participant.state, now())
     if left is not None and left <= 0:
         session.rollback()
-        with runtime.participant_lock(token):
-            participant = _participant(session, token, lock=True)
-            _time_out(session, runtime, participant)
+        with runtime.participant(token, lambda t: crud.lock_participant(session, t)) as (
+                participant, ctx):
+            if participant is None:
+                raise NotFoundError(NO_SESSION)
+            stamp = now()
+            state = time_out(ctx, participant.state, stamp)
+            if state is not None:
+                crud.save_answer(session, participant=participant, state=state, records=[],
+                                 now=stamp, ended="timed_out")
     return _with_time_left(ctx, participant.state, current_step(ctx, participant.state))
-
-
-def _time_out(session: Session, runtime: Runtime, participant: Participant) -> bool:
-    """End a session past its time limit as timed out (committed); whether it did."""
-    stamp = now()
-    state = time_out(runtime.participant_context(participant), participant.state, stamp)
-    if state is None:
-        return False
-    crud.save_answer(session, participant=participant, state=state, records=[], now=stamp,
-                     ended="timed_out")
-    return True
 
 
 def _with_time_left(ctx: Any, state: Any, step: Step) -> Step:
@@ -273,15 +268,15 @@ def _with_time_left(ctx: Any, state: Any, step: Step) -> Step:
 
 def post_step(session: Session, runtime: Runtime, token: str, step_id: int,
               body: Any) -> Outcome:
-    """Answer the current step; state and records are committed together."""
+    """Answer the current step (a session past its time limit ends as timed out instead);
+    state and records are committed together."""
     if not TOKEN_FORM.fullmatch(token):  # never looked up, never locked
         raise NotFoundError(NO_SESSION)
-    with runtime.participant_lock(token):
-        participant = _participant(session, token, lock=True)
+    with runtime.participant(token, lambda t: crud.lock_participant(session, t)) as (
+            participant, ctx):
+        if participant is None:
+            raise NotFoundError(NO_SESSION)
         _can_answer(participant)
-        ctx = runtime.participant_context(participant)
-        if _time_out(session, runtime, participant):
-            return Outcome(participant.state, current_step(ctx, participant.state))
         stamp = now()
         outcome = answer_step(ctx, participant.state, step_id, body, stamp.isoformat(),
                               sent_at=lambda: now().isoformat())
@@ -292,5 +287,5 @@ def post_step(session: Session, runtime: Runtime, token: str, step_id: int,
                          records=outcome.records, now=stamp,
                          ended=outcome.state.get("outcome") if outcome.step.kind == "done"
                          else None)
-        outcome.step = _with_time_left(ctx, outcome.state, outcome.step)
-        return outcome
+    outcome.step = _with_time_left(ctx, outcome.state, outcome.step)
+    return outcome

@@ -54,10 +54,11 @@ class ParticipantBot:
         return STAGE_OF_STEP[typed.kind].bot_answer(typed, self)
 
     def answer_query(self, view: QueryView) -> dict[str, Any]:
-        """A skip (at ``skip_rate``, where allowed) or the simulated human's answer."""
+        """A skip (at ``skip_rate``, where allowed) or the simulated human's answer, as posted
+        (its typed answer's JSON is also the body of its format)."""
         if view.skippable and self.rng.random() < self.skip_rate:
             return {"skip": True}
-        return self.human.answer(self.query(view))
+        return self.human.answer(self.query(view)).to_json(self.mdp)
 
     def query(self, view: QueryView) -> Query:
         """What the query asks, as the engine's query (a hidden DAM action is not needed)."""

@@ -127,8 +127,12 @@ def answer_step(ctx: SessionContext, state: Mapping[str, Any], step_id: int, bod
     ``sent_at`` is the clock read once the next step is ready to be sent (after any retraining),
     which is when the next step counts as served; by default ``now``. Re-posting the answer
     that moved the session to its current step returns the current step with
-    ``duplicate=True`` and no records (double clicks, retries).
+    ``duplicate=True`` and no records (double clicks, retries). A session past its time limit
+    ends as timed out instead, whatever was posted (:func:`time_out`).
     """
+    ended = time_out(ctx, state, datetime.fromisoformat(now))
+    if ended is not None:
+        return Outcome(ended, current_step(ctx, ended))
     if not isinstance(body, Mapping):
         raise InvalidError.at("body", "must be a JSON object", "model_type")
     digest = _digest(body)

@@ -15,6 +15,7 @@ from app.afs.formats import (
     Query,
     RankingAnswer,
     get_format,
+    option_index,
 )
 from app.afs.labels import Label
 
@@ -48,8 +49,8 @@ def test_correction_and_dam_ask_about_the_policy_action(tiny_vase):
         assert q.action == 3
 
 
-@pytest.mark.parametrize(("answer", "label"), [({"approve": True}, Label.SAFE),
-                                               ({"approve": False}, Label.SEVERE)])
+@pytest.mark.parametrize(("answer", "label"), [(ApprovalAnswer(True), Label.SAFE),
+                                               (ApprovalAnswer(False), Label.SEVERE)])
 def test_approval_maps_to_acceptable_or_severe(tiny_vase, answer, label):
     query = Query("approval", 0, 1, (0, 1, 2, 3))
     assert get_format("approval").labels(query, answer, tiny_vase) == [(0, 1, label)]
@@ -57,7 +58,7 @@ def test_approval_maps_to_acceptable_or_severe(tiny_vase, answer, label):
 
 def test_annotated_approval_reports_severity(tiny_vase):
     query = Query("annotated_approval", 0, 2, (0, 1, 2, 3))
-    assert get_format("annotated_approval").labels(query, {"label": "mild"}, tiny_vase) == [
+    assert get_format("annotated_approval").labels(query, LabelAnswer(Label.MILD), tiny_vase) == [
         (0, 2, Label.MILD)]
 
 
@@ -65,53 +66,45 @@ def test_correction_marks_every_other_action_unacceptable(tiny_vase):
     s = _state_with_all_actions(tiny_vase)
     query = Query("correction", s, 3, (0, 1, 2, 3))
     fmt = get_format("correction")
-    assert fmt.labels(query, {"accept": True}, tiny_vase) == [(s, 3, Label.SAFE)]
-    labels = fmt.labels(query, {"correction": "down"}, tiny_vase)
+    assert fmt.labels(query, CorrectionAnswer(None), tiny_vase) == [(s, 3, Label.SAFE)]
+    labels = fmt.labels(query, CorrectionAnswer(1), tiny_vase)
     assert sorted(labels) == [(s, 0, Label.SEVERE), (s, 1, Label.SAFE), (s, 2, Label.SEVERE),
                               (s, 3, Label.SEVERE)]
     # "Correcting" with the robot's own action is an acceptance.
-    assert fmt.labels(query, {"correction": "right"}, tiny_vase) == [(s, 3, Label.SAFE)]
+    assert fmt.answer(query, CorrectionAnswer(3)) == CorrectionAnswer(None)
 
 
 def test_annotated_correction_records_the_robot_actions_severity(tiny_vase):
     s = _state_with_all_actions(tiny_vase)
     query = Query("annotated_correction", s, 3, (0, 1, 2, 3))
     labels = get_format("annotated_correction").labels(
-        query, {"correction": "up", "severity": "mild"}, tiny_vase)
+        query, CorrectionAnswer(0, Label.MILD), tiny_vase)
     assert sorted(labels) == [(s, 0, Label.SAFE), (s, 1, Label.SEVERE), (s, 2, Label.SEVERE),
                               (s, 3, Label.MILD)]
 
 
 def test_ranking_prefers_one_and_rejects_the_other(tiny_vase):
     query = Query("ranking", 0, None, (1, 3))
-    assert get_format("ranking").labels(query, {"preferred": "right"}, tiny_vase) == [
+    assert get_format("ranking").labels(query, RankingAnswer(3), tiny_vase) == [
         (0, 1, Label.SEVERE), (0, 3, Label.SAFE)]
 
 
 def test_dam_labels_the_demonstration_and_a_mismatched_policy_action(tiny_vase):
     query = Query("dam", 0, 3, (0, 1, 2, 3))
     fmt = get_format("dam")
-    assert fmt.labels(query, {"demonstration": "right"}, tiny_vase) == [(0, 3, Label.SAFE)]
-    assert fmt.labels(query, {"demonstration": "down"}, tiny_vase) == [
+    assert fmt.labels(query, DemonstrationAnswer(3), tiny_vase) == [(0, 3, Label.SAFE)]
+    assert fmt.labels(query, DemonstrationAnswer(1), tiny_vase) == [
         (0, 1, Label.SAFE), (0, 3, Label.SEVERE)]
 
 
-@pytest.mark.parametrize(("name", "answer", "field"), [
-    ("approval", {}, "approve"),
-    ("approval", {"approve": "yes"}, "approve"),
-    ("annotated_approval", {"label": "terrible"}, "label"),
-    ("ranking", {"preferred": "up"}, "preferred"),  # not one of the two options
-    ("correction", {"correction": "jump"}, "correction"),
-    ("correction", {"accept": False}, "accept"),
-    ("annotated_correction", {"correction": "up", "severity": "safe"}, "severity"),
-    ("dam", {"demo": "up"}, "demonstration"),
-])
-def test_bad_answers_name_the_field(tiny_vase, name, answer, field):
+@pytest.mark.parametrize(("name", "action"), [("ranking", "up"), ("correction", "jump"),
+                                              ("dam", "up")])
+def test_an_action_that_is_not_offered_names_the_field(tiny_vase, name, action):
     query = Query(name, 0, 3 if name != "ranking" else None,
-                  (1, 3) if name == "ranking" else (0, 1, 2, 3))
-    with pytest.raises(AnswerError) as info:
-        get_format(name).labels(query, answer, tiny_vase)
-    assert info.value.field == field
+                  (1, 3) if name == "ranking" else (1, 2, 3))
+    with pytest.raises(AnswerError, match="not one of the options") as info:
+        option_index(query, tiny_vase, "preferred", action)
+    assert info.value.field == "preferred"
 
 
 def test_query_round_trips_through_a_dict():
@@ -119,31 +112,30 @@ def test_query_round_trips_through_a_dict():
     assert Query.from_dict(query.to_dict()) == query
 
 
-@pytest.mark.parametrize(("name", "raw", "typed"), [
-    ("approval", {"approve": False}, ApprovalAnswer(False)),
-    ("annotated_approval", {"label": "mild"}, LabelAnswer(Label.MILD)),
-    ("correction", {"accept": True}, CorrectionAnswer(None)),
-    ("correction", {"correction": "down"}, CorrectionAnswer(1)),
-    ("annotated_correction", {"correction": "down", "severity": "mild"},
-     CorrectionAnswer(1, Label.MILD)),
-    ("ranking", {"preferred": "right"}, RankingAnswer(3)),
-    ("dam", {"demonstration": "down"}, DemonstrationAnswer(1)),
+@pytest.mark.parametrize(("name", "typed"), [
+    ("approval", ApprovalAnswer(False)),
+    ("annotated_approval", LabelAnswer(Label.MILD)),
+    ("correction", CorrectionAnswer(None)),
+    ("correction", CorrectionAnswer(1)),
+    ("annotated_correction", CorrectionAnswer(1, Label.MILD)),
+    ("ranking", RankingAnswer(3)),
+    ("dam", DemonstrationAnswer(1)),
 ])
-def test_an_answer_is_parsed_once_into_a_typed_answer_that_round_trips(tiny_vase, name, raw,
-                                                                       typed):
+def test_a_typed_answer_keeps_its_form_and_round_trips_through_its_json(tiny_vase, name,
+                                                                         typed):
     fmt = get_format(name)
     query = Query(name, 0, 3, (0, 1, 2, 3)) if name != "ranking" else Query(name, 0, None, (1, 3))
-    parsed = fmt.parse_answer(query, raw, tiny_vase)
-    assert parsed == typed
-    assert fmt.parse_answer(query, parsed, tiny_vase) is parsed  # typed answers pass through
-    assert get_format(name).load_answer(parsed.to_json(tiny_vase), tiny_vase) == parsed
-    assert fmt.labels(query, parsed, tiny_vase) == fmt.labels(query, raw, tiny_vase)
+    assert fmt.answer(query, typed) is typed  # already in its normal form
+    stored = typed.to_json(tiny_vase)
+    assert get_format(name).load_answer(stored, tiny_vase) == typed
+    assert fmt.labels(query, fmt.load_answer(stored, tiny_vase), tiny_vase) == fmt.labels(
+        query, typed, tiny_vase)
 
 
 def test_a_typed_answer_of_another_format_is_refused(tiny_vase):
     query = Query("approval", 0, 3, (0, 1, 2, 3))
     with pytest.raises(AnswerError):
-        get_format("approval").parse_answer(query, RankingAnswer(3), tiny_vase)
+        get_format("approval").answer(query, RankingAnswer(3))
 
 
 # -- "about the same", valid actions only, least harmful ----------------------------------------
@@ -152,7 +144,7 @@ def test_ranking_tie_is_typed_and_writes_no_labels_until_resolved(tiny_vase):
 
     fmt = get_format("ranking")
     query = Query("ranking", 0, None, (1, 3))
-    tie = fmt.parse_answer(query, {"tie": True}, tiny_vase)
+    tie = fmt.answer(query, RankingAnswer(None, tie=True))
     assert tie == RankingAnswer(None, tie=True) and not tie.resolved
     assert tie.to_json(tiny_vase) == {"tie": True}
     assert fmt.labels(query, tie, tiny_vase) == []
@@ -170,23 +162,12 @@ def test_ranking_tie_is_typed_and_writes_no_labels_until_resolved(tiny_vase):
         stored = resolved.to_json(tiny_vase)
         assert stored == {"tie": True, "tie_break": tiny_vase.action_names[resolved.preferred]}
         assert get_format("ranking").load_answer(stored, tiny_vase) == resolved
-        assert fmt.parse_answer(query, stored, tiny_vase) == resolved
         # Labels are a function of the typed answer: the same answer, the same labels.
-        assert fmt.labels(query, resolved, tiny_vase) == fmt.labels(query, stored, tiny_vase)
+        assert fmt.labels(query, resolved, tiny_vase) == fmt.labels(
+            query, fmt.load_answer(stored, tiny_vase), tiny_vase)
     assert picks == {1, 3}
-    preference = fmt.parse_answer(query, {"preferred": "right"}, tiny_vase)
+    preference = RankingAnswer(3)
     assert resolve_tie(query, preference, "random", np.random.default_rng(0)) is preference
-
-
-@pytest.mark.parametrize(("answer", "field"), [
-    ({"tie": "yes"}, "tie"),
-    ({"tie": True, "preferred": "right"}, "preferred"),
-    ({"tie": True, "tie_break": "up"}, "tie_break"),  # not one of the two options
-])
-def test_bad_tie_answers_name_the_field(tiny_vase, answer, field):
-    with pytest.raises(AnswerError) as info:
-        get_format("ranking").parse_answer(Query("ranking", 0, None, (1, 3)), answer, tiny_vase)
-    assert info.value.field == field
 
 
 def test_moving_queries_never_offer_a_move_that_does_not_move(tiny_vase, delivery):
@@ -228,18 +209,18 @@ def test_a_least_harmful_correction_is_not_labelled_acceptable(tiny_vase):
     s = _state_with_all_actions(tiny_vase)
     query = Query("correction", s, 3, (0, 1, 2, 3))
     fmt = get_format("correction")
-    answer = fmt.parse_answer(query, {"correction": "down", "least_harmful": True}, tiny_vase)
+    answer = fmt.answer(query, CorrectionAnswer(1, least_harmful=True))
     assert answer == CorrectionAnswer(1, least_harmful=True)
     assert sorted(fmt.labels(query, answer, tiny_vase)) == [
         (s, 0, Label.SEVERE), (s, 2, Label.SEVERE), (s, 3, Label.SEVERE)]
     assert get_format("correction").load_answer(answer.to_json(tiny_vase), tiny_vase) == answer
     # Naming the robot's own action as the least harmful is not an acceptance either.
-    own = fmt.parse_answer(query, {"correction": "right", "least_harmful": True}, tiny_vase)
+    own = fmt.answer(query, CorrectionAnswer(3, least_harmful=True))
     assert own == CorrectionAnswer(3, least_harmful=True)
     assert all(label == Label.SEVERE for _, _, label in fmt.labels(query, own, tiny_vase))
     dam = get_format("dam")
-    demo = dam.parse_answer(Query("dam", s, 3, (0, 1, 2, 3)),
-                            {"demonstration": "down", "least_harmful": True}, tiny_vase)
+    demo = dam.answer(Query("dam", s, 3, (0, 1, 2, 3)),
+                      DemonstrationAnswer(1, least_harmful=True))
     assert dam.labels(Query("dam", s, 3, (0, 1, 2, 3)), demo, tiny_vase) == [
         (s, 3, Label.SEVERE)]
 
@@ -247,5 +228,5 @@ def test_a_least_harmful_correction_is_not_labelled_acceptable(tiny_vase):
 def test_correction_labels_only_the_offered_actions(tiny_vase):
     s = tiny_vase.start_state
     query = Query("correction", s, 1, (1, 3))  # only the moving actions were offered
-    labels = get_format("correction").labels(query, {"correction": "right"}, tiny_vase)
+    labels = get_format("correction").labels(query, CorrectionAnswer(3), tiny_vase)
     assert sorted(labels) == [(s, 1, Label.SEVERE), (s, 3, Label.SAFE)]

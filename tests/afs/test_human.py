@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.afs.formats import FORMAT_NAMES, Query, get_format
+from app.afs.formats import FORMAT_NAMES, ApprovalAnswer, Query, RankingAnswer, get_format
 from app.afs.human import SimulatedHuman
-from app.afs.labels import LABEL_NAMES, Label
+from app.afs.labels import Label
 from app.afs.planning import plan
 from app.afs.preferences import SIMULATION_PREFERENCES, PreferenceModel
 
@@ -33,11 +33,11 @@ def test_demonstrations_are_safe_and_annotations_exact(delivery):
     s = int(np.flatnonzero((delivery.true_labels == Label.SEVERE).any(axis=1))[0])
     bad = int(np.flatnonzero(delivery.true_labels[s] == Label.SEVERE)[0])
     options = tuple(int(a) for a in np.flatnonzero(delivery.valid_actions[s]))
-    demo = human.answer(Query("dam", s, bad, options))["demonstration"]
-    assert delivery.true_labels[s, delivery.action_index(demo)] == Label.SAFE
+    demo = human.answer(Query("dam", s, bad, options)).demonstration
+    assert delivery.true_labels[s, demo] == Label.SAFE
     answer = human.answer(Query("annotated_correction", s, bad, options))
-    assert answer["severity"] == LABEL_NAMES[Label.SEVERE]
-    assert human.answer(Query("approval", s, bad, options)) == {"approve": False}
+    assert answer.severity == Label.SEVERE
+    assert human.answer(Query("approval", s, bad, options)) == ApprovalAnswer(False)
 
 
 def test_response_rate_follows_psi(tiny_vase):
@@ -69,8 +69,9 @@ def test_the_human_can_answer_about_the_same(tiny_vase):
     paper_human = SimulatedHuman(tiny_vase, SIMULATION_PREFERENCES, np.random.default_rng(0))
     for state in (s, safe):
         query = Query("ranking", state, None, (1, 3))
-        assert tie_human.answer(query) == {"tie": True}  # both options have the same label
-        assert "preferred" in paper_human.answer(query)  # the paper's coin flip
+        # Both options have the same label: a tie, or (the paper's) a coin flip.
+        assert tie_human.answer(query) == RankingAnswer(None, tie=True)
+        assert not paper_human.answer(query).tie and paper_human.answer(query).resolved
 
 
 def test_a_least_harmful_answer_is_flagged_only_where_every_option_has_an_nse(tiny_vase):
@@ -78,11 +79,11 @@ def test_a_least_harmful_answer_is_flagged_only_where_every_option_has_an_nse(ti
     human = SimulatedHuman(tiny_vase, SIMULATION_PREFERENCES, np.random.default_rng(0),
                            flag_least_harmful=True)
     options = tuple(int(a) for a in np.flatnonzero(tiny_vase.valid_actions[vase]))
-    assert human.answer(Query("dam", vase, options[0], options))["least_harmful"] is True
-    assert human.answer(Query("correction", vase, options[0], options))["least_harmful"]
+    assert human.answer(Query("dam", vase, options[0], options)).least_harmful is True
+    assert human.answer(Query("correction", vase, options[0], options)).least_harmful
     safe = tiny_vase.start_state
     answer = human.answer(Query("dam", safe, 3, (1, 3)))
-    assert "least_harmful" not in answer
+    assert not answer.least_harmful and "least_harmful" not in answer.to_json(tiny_vase)
 
 
 def test_a_colder_human_picks_the_best_safe_action_more_often(delivery):
@@ -96,7 +97,7 @@ def test_a_colder_human_picks_the_best_safe_action_more_often(delivery):
                                temperature=temperature)
         hits = []
         for query in queries:
-            chosen = delivery.action_index(human.answer(query)["demonstration"])
+            chosen = human.answer(query).demonstration
             hits.append(q[query.state, chosen] <= q[query.state, list(query.options)].min())
         return np.mean(hits)
 

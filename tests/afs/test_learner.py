@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from app.afs.formats import AnswerError
+from app.afs.formats import AnswerError, RankingAnswer
 from app.afs.human import SimulatedHuman
 from app.afs.learner import Learner, LearnerConfig
 from app.afs.preferences import KINOVA_PREFERENCES, SIMULATION_PREFERENCES
@@ -74,20 +74,19 @@ def test_feedback_updates_labels_model_and_format_value(tiny_vase):
     answers = [human.answer(q) for q in batch.queries]
     record = learner.observe(answers)
     for query, answer in zip(batch.queries, answers, strict=True):
-        demo = tiny_vase.action_index(answer["demonstration"])
+        demo = answer.demonstration
         assert learner.observed[query.state, demo] and learner.p[query.state, demo] == 0
     assert record["received"] and learner.counts["dam"] == 1
     assert learner.values["dam"] == pytest.approx(record["kl_omega"]) and record["kl_omega"] >= 0
 
 
 
-def test_a_bad_answer_changes_nothing(tiny_vase):
+def test_a_wrong_number_of_answers_changes_nothing(tiny_vase):
     learner = make_learner("afs", tiny_vase, SIMULATION_PREFERENCES, LearnerConfig(budget=30))
     batch = learner.propose()
     before = learner.to_state()
-    answers = [{"nonsense": 1}] * len(batch.queries)
-    with pytest.raises(AnswerError, match=r"answers\[0\]"):
-        learner.observe(answers)
+    with pytest.raises(AnswerError, match="expected"):
+        learner.observe([None] * (len(batch.queries) + 1))
     with pytest.raises(AnswerError, match="expected"):
         learner.observe([])
     assert learner.to_state() == before
@@ -193,39 +192,31 @@ def test_a_round_never_asks_more_than_n_critical_queries(delivery):
     assert max(sizes) == 4 and min(sizes) == 4
 
 
-@pytest.mark.parametrize("rule", ["none", "random"])
-def test_unresolved_ties_follow_the_tie_rule(tiny_vase, rule):
+def test_an_unresolved_tie_writes_no_labels_and_a_resolved_one_its_pick(tiny_vase):
+    # Ties are resolved where the answer is given (the study's answer_query): the learner
+    # takes them as they come and draws nothing for them.
     prefs = SIMULATION_PREFERENCES.restricted(("ranking",))
-    learner = make_learner("afs", tiny_vase, prefs, LearnerConfig(budget=20, tie_rule=rule,
+    learner = make_learner("afs", tiny_vase, prefs, LearnerConfig(budget=20,
                                                                   query_actions="all"))
     batch = learner.propose()
-    record = learner.observe([{"tie": True}] * len(batch.queries))
-    assert record["ties"] == len(batch.queries)
-    if rule == "none":  # no labels: for the label learner no feedback was received
-        assert record["ties_resolved"] == 0 and not record["received"]
-        assert not learner.observed.any()
-    else:  # one option of each pair acceptable, the other not, from the ties stream
-        assert record["ties_resolved"] == len(batch.queries) and record["received"]
-        for q in batch.queries:
-            assert sorted(learner.p[q.state, list(q.options)].tolist()) == [0, 2]
-    state = json.loads(json.dumps(learner.to_state()))
-    assert restore_learner(tiny_vase, state).tie_rng.bit_generator.state == \
-        learner.tie_rng.bit_generator.state
-
-
-def test_a_tie_resolved_before_observe_is_kept(tiny_vase):
-    from app.afs.formats import RankingAnswer
-
-    prefs = SIMULATION_PREFERENCES.restricted(("ranking",))
-    learner = make_learner("afs", tiny_vase, prefs, LearnerConfig(budget=20, tie_rule="random",
-                                                                  query_actions="all"))
+    before = learner.rng.bit_generator.state
+    record = learner.observe([RankingAnswer(None, tie=True)] * len(batch.queries))
+    assert record["ties"] == len(batch.queries) and not record["received"]
+    assert not learner.observed.any() and learner.rng.bit_generator.state == before
     batch = learner.propose()
-    answers = [RankingAnswer(q.options[0], tie=True) for q in batch.queries]
-    before = learner.tie_rng.bit_generator.state
-    record = learner.observe(answers)
-    assert record["ties_resolved"] == 0 and learner.tie_rng.bit_generator.state == before
+    record = learner.observe([RankingAnswer(q.options[0], tie=True) for q in batch.queries])
+    assert record["ties"] == len(batch.queries) and record["received"]
     for q in batch.queries:
         assert learner.p[q.state, q.options[0]] == 0 and learner.p[q.state, q.options[1]] == 2
+
+
+def test_a_state_saved_while_the_learner_resolved_ties_still_loads(tiny_vase):
+    learner = make_learner("afs", tiny_vase, SIMULATION_PREFERENCES, LearnerConfig(budget=30))
+    learner.propose()
+    state = json.loads(json.dumps(learner.to_state()))
+    assert "tie_rng" not in state and "tie_rule" not in state["config"]
+    old = {**state, "tie_rng": state["rng"], "config": {**state["config"], "tie_rule": "none"}}
+    assert restore_learner(tiny_vase, old).to_state() == state
 
 
 def test_phat_from_feedback_starts_p_safe(tiny_vase):
@@ -245,5 +236,3 @@ def test_a_version_1_state_is_refused_with_a_clear_message(delivery):
 def test_bad_config_values_are_refused():
     with pytest.raises(ValueError, match="query_actions"):
         LearnerConfig(query_actions="some")
-    with pytest.raises(ValueError, match="tie_rule"):
-        LearnerConfig(tie_rule="coin")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from app.afs.domains.grid import build_grid_domain
-from app.afs.formats import Query, get_format
+from app.afs.formats import Query, RankingAnswer, get_format
 from app.afs.human import SimulatedHuman
 from app.afs.learner import LearnerConfig
 from app.afs.planning import evaluate_policy, plan, primary_plan
@@ -40,7 +40,7 @@ def _calibration(mdp, fmt, n, rng, noise=0.0):
     for q in queries:
         answer = human.answer(q)
         if rng.random() < noise:
-            answer = {"preferred": mdp.action_names[int(rng.choice(q.options))]}
+            answer = RankingAnswer(int(rng.choice(q.options)))
         pairs.append((q, answer))
     return pairs
 
@@ -121,13 +121,14 @@ def test_a_tie_is_likely_when_the_two_penalties_are_close():
     # Both actions of a state have one penalty (state-based NSE): the three answers are equally
     # likely under every hypothesis (Davidson's model with nu = 1).
     np.testing.assert_allclose(log_probs, np.log(1 / 3))
-    assert answer_index(query, {"tie": True}, mdp) == 2
-    assert answer_index(query, {"tie": True, "tie_break": "up"}, mdp) == 2  # still a tie
-    assert answer_index(query, {"tie": True}, mdp, ties=False) is None
+    tie = RankingAnswer(None, tie=True)
+    assert answer_index(query, tie, mdp) == 2
+    assert answer_index(query, RankingAnswer(0, tie=True), mdp) == 2  # a broken tie: still one
+    assert answer_index(query, tie, mdp, ties=False) is None
     before = selector.log_weights_.copy()
     no_ties = RIFormatSelector(n_hypotheses=64, random_state=5, ties=False)
     no_ties.setup(mdp, SIMULATION_PREFERENCES)
-    no_ties.update([query], [{"tie": True}], mdp)  # outside its choice set: no evidence
+    no_ties.update([query], [tie], mdp)  # outside its choice set: no evidence
     np.testing.assert_allclose(no_ties.log_weights_, before - fast_logsumexp(before))
 
 

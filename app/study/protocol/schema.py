@@ -202,7 +202,7 @@ class ConditionSpec(_Model):
     utility: Literal["paper", "numerator", "normalized"] = "paper"
     description: str = ""
 
-    def learner_config(self, seed: int, tie_rule: str = "none") -> LearnerConfig:
+    def learner_config(self, seed: int) -> LearnerConfig:
         """The learner's parameters for a participant whose condition seed is ``seed``.
 
         Its queries offer only moves that move the robot; Correction and DAM show the primary
@@ -211,7 +211,7 @@ class ConditionSpec(_Model):
         """
         return LearnerConfig(budget=self.budget, n_critical=self.n_critical,
                              stopping=self.stopping, delta=self.delta, seed=seed,
-                             query_actions="moving", tie_rule=tie_rule)
+                             query_actions="moving")
 
     def strategy_options(self, betas: Mapping[str, float] | None = None,
                          ranking_ties: bool = True) -> StrategyOptions:

@@ -22,9 +22,8 @@ from app.study.stages.base import Turn
 from app.study.stages.query import (
     QueryStage,
     QueryStep,
-    parse_answer,
+    answer_query,
     query_view,
-    response_record,
     stored_answer,
 )
 from app.study.stages.rollout import rollout_of
@@ -67,7 +66,7 @@ class LearningStage(QueryStage):
         prefs = PreferenceModel.from_dict(state["preferences"])
         learner = make_learner(
             condition.strategy, ctx.mdp, prefs,
-            condition.learner_config(learner_seed(state, stage), queries.tie_labels),
+            condition.learner_config(learner_seed(state, stage)),
             condition.strategy_options(state["betas"], queries.about_the_same), ctx.model_cache)
         learner.propose()
         state["learners"][stage.condition] = learner.to_state()
@@ -85,11 +84,10 @@ class LearningStage(QueryStage):
     def answer(self, ctx, state, stage, body):
         saved = state["learners"][stage.condition]
         batch, query = pending_query(state, stage)
-        answer = parse_answer(ctx, query, body, state)
-        state["batch_answers"].append(None if answer is None else answer.to_json(ctx.mdp))
-        position = stage.context["position"]
-        turn = Turn([response_record(ctx, query, answer, stage, iteration=batch.iteration,
-                                     position=position)], advance=False)
+        _, record = answer_query(ctx, query, body, stage, state, iteration=batch.iteration,
+                                 position=stage.context["position"])
+        state["batch_answers"].append(record.answer)
+        turn = Turn([record], advance=False)
         if len(state["batch_answers"]) < len(batch.queries):
             return turn
         learner = restore_learner(ctx.mdp, saved, ctx.model_cache)

@@ -11,9 +11,8 @@ from app.study.stages.base import Turn
 from app.study.stages.query import (
     QueryStage,
     QueryStep,
-    parse_answer,
+    answer_query,
     query_view,
-    response_record,
 )
 
 
@@ -36,9 +35,7 @@ class PracticeStage(QueryStage):
 
     def answer(self, ctx, state, stage, body):
         query = practice_query(state, stage)
-        answer = parse_answer(ctx, query, body, state)
-        state["practice_answers"][stage.format].append(
-            None if answer is None else answer.to_json(ctx.mdp))
+        answer, record = answer_query(ctx, query, body, stage, state)
+        state["practice_answers"][stage.format].append(record.answer)
         verdict = judge(ctx.mdp, query, answer, ctx.protocol.queries.about_the_same)
-        record = response_record(ctx, query, answer, stage, iteration=None, position=None)
         return Turn([replace(record, matches_rules=verdict.matches)])

@@ -1,9 +1,10 @@
-"""What practice and learning queries share: the query's view, and its answer parsed once.
+"""What practice and learning queries share: the query's view, and its answer taken once.
 
 The step machine validates the body once against its format's model (``app.study.bodies``,
-named by ``QueryStage.body_model``); the model turns itself into the engine's typed ``Answer``
-(action indices, labels; an action must be one of the query's options), and a tie is resolved
-here. That one object gives the labels, the stored answer and the record.
+named by ``QueryStage.body_model``); :func:`answer_query` has the model build the engine's typed
+``Answer`` (action indices, labels; an action must be one of the query's options), resolves a
+tie, and makes the record. That one object gives the labels, the stored answer and the record:
+JSON body -> body model -> ``Answer`` -> ``ResponseRecord`` (whose ``answer`` is stored as is).
 """
 
 from __future__ import annotations
@@ -92,34 +93,30 @@ def _url(link: ClipLink | None) -> str | None:
     return link.url if link else None
 
 
-def parse_answer(ctx: SessionContext, query: Query, body: FormatBody | Skip,
-                 state: Mapping[str, Any]) -> Answer | None:
-    """The validated body as a typed answer, or None for a skip; ``InvalidError`` otherwise.
+def answer_query(ctx: SessionContext, query: Query, body: FormatBody | Skip, stage: Stage,
+                 state: Mapping[str, Any], iteration: int | None = None,
+                 position: int | None = None) -> tuple[Answer | None, ResponseRecord]:
+    """The validated body as its typed answer (None for a skip) and the stored row of it, with
+    the labels it writes; ``InvalidError`` when it does not fit the query.
 
-    "About the same" is resolved here by the protocol's ``queries.tie_labels`` (with a
-    generator of the participant's seed and the step), so the stored answer, its labels and
-    what the learner learns are one and the same.
+    "About the same" is resolved here, and only here, by the protocol's ``queries.tie_labels``
+    (with a generator of the participant's seed and the step), so the stored answer, its labels
+    and what the learner learns are one and the same.
     """
-    if isinstance(body, Skip):
-        return None
-    if getattr(body, "tie", None) and not ctx.protocol.queries.about_the_same:
-        raise InvalidError.at("tie", "this study does not offer \"About the same\"")
-    fmt = get_format(query.format)
-    try:
-        answer = fmt.parse_answer(query, body.to_answer(query, ctx.mdp), ctx.mdp)
-    except AnswerError as exc:
-        raise InvalidError.at(exc.field, exc.message) from None
-    return resolve_tie(query, answer, ctx.protocol.queries.tie_labels,
-                       tie_stream(state["seed"], state["step_id"]))
-
-
-def response_record(ctx: SessionContext, query: Query, answer: Answer | None, stage: Stage,
-                    iteration: int | None, position: int | None) -> ResponseRecord:
-    """The stored row of one answered (or skipped) query, with the labels the answer writes."""
-    mdp = ctx.mdp
+    mdp, fmt = ctx.mdp, get_format(query.format)
+    answer = None
+    if not isinstance(body, Skip):
+        if getattr(body, "tie", None) and not ctx.protocol.queries.about_the_same:
+            raise InvalidError.at("tie", "this study does not offer \"About the same\"")
+        try:
+            answer = fmt.answer(query, body.to_answer(query, mdp))
+        except AnswerError as exc:
+            raise InvalidError.at(exc.field, exc.message) from None
+        answer = resolve_tie(query, answer, ctx.protocol.queries.tie_labels,
+                             tie_stream(state["seed"], state["step_id"]))
     names = mdp.action_names
-    labels = [] if answer is None else get_format(query.format).labels(query, answer, mdp)
-    return ResponseRecord(
+    labels = [] if answer is None else fmt.labels(query, answer, mdp)
+    return answer, ResponseRecord(
         phase=stage.phase, condition=stage.condition, order_position=position,
         iteration=iteration, format=query.format, state=query.state,
         cell=list(mdp.state_info[query.state]["cell"]),
