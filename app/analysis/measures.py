@@ -21,13 +21,8 @@ from typing import Any
 
 import pandas as pd
 
-from app.study.questionnaires import (
-    ROSAS_FACTORS,
-    ROSAS_RANGE,
-    TLX_DIMENSIONS,
-    score_rosas,
-    score_tlx,
-)
+from app.study.questionnaires import ROSAS_FACTORS, ROSAS_RANGE, TLX_DIMENSIONS
+from app.study.scoring import score_rosas, score_tlx
 
 #: Columns that identify where a score belongs (also the columns of the score table).
 SCORE_KEYS = ("participant", "label", "status", "is_test", "phase", "condition",

@@ -10,13 +10,10 @@ import pytest
 
 from app.study.context import SessionContext
 from app.study.errors import InvalidError
+from app.study.items import QuestionnaireError, validate_answers
 from app.study.machine import answer_step, current_step, new_session, seconds_left, time_out
 from app.study.protocol import ProtocolError, load_protocol, protocol_from_dict
-from app.study.questionnaires import (
-    QuestionnaireError,
-    get_questionnaire,
-    validate_answers,
-)
+from app.study.questionnaires import get_questionnaire
 from app.study.wording import PREFER_NOT_TO_SAY, ROBOT_EXPERIENCE
 
 EVERY_TYPE = {

@@ -7,6 +7,7 @@ import math
 import pytest
 
 from app.afs.formats import AnswerError
+from app.study.items import Item, Questionnaire, QuestionnaireError, validate_answers
 from app.study.protocol import Protocol, load_protocol
 from app.study.questionnaires import (
     INSTRUMENT_SOURCES,
@@ -14,15 +15,9 @@ from app.study.questionnaires import (
     ROSAS_FACTORS,
     TLX_DIMENSIONS,
     TLX_PAIRS,
-    Item,
-    Questionnaire,
-    QuestionnaireError,
     get_questionnaire,
-    score_rosas,
-    score_tlx,
-    tlx_weights,
-    validate_answers,
 )
+from app.study.scoring import score_rosas, score_tlx, tlx_weights
 
 
 @pytest.fixture(scope="module")

@@ -14,13 +14,8 @@ from pydantic import Field
 
 from app.study.bodies import QuestionnaireAnswers
 from app.study.errors import InvalidError
-from app.study.questionnaires import (
-    Item,
-    QuestionnaireError,
-    Value,
-    get_questionnaire,
-    validate_answers,
-)
+from app.study.items import Item, QuestionnaireError, Value, validate_answers
+from app.study.questionnaires import get_questionnaire
 from app.study.records import QuestionnaireRecord
 from app.study.stages.base import StageKind, Turn
 from app.study.steps import QuestionnaireView, RolloutView, StepBase
