@@ -5,19 +5,19 @@ column cannot be exported without being documented. ``codebook.csv`` has one row
 (``code`` empty) followed by one row per code of that column; the codes of the ``item`` column
 are keyed by (``instrument``, ``code``), since instruments share item ids (NASA-TLX's ``effort``
 and the effort rating C(f) of ``format_ratings``). ``codebook.md`` is the same for people, plus
-the questionnaire items with their wording and scales, and which participants the export holds.
+the questionnaire items with their wording and scales, and which participants the export holds
+(written by ``app.analysis.codebook_markdown``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator
 from typing import Any
 
 from app.afs.formats import get_format
 from app.afs.labels import LABEL_NAMES, PENALTY
 from app.afs.strategies import STRATEGY_NAMES
-from app.analysis.analysis_columns import ANALYSIS_NOTE, ANALYSIS_TABLES
-from app.analysis.inclusion import Inclusion
+from app.analysis.analysis_columns import ANALYSIS_TABLES
 from app.analysis.measures import MEASURES, item_measure
 from app.analysis.wide import weighted_tlx_lists, wide_columns
 from app.study.i18n import gettext_for
@@ -249,7 +249,7 @@ def questionnaire_items(protocol: Protocol) -> list[dict[str, Any]]:
     return out
 
 
-def _codes(protocol: Protocol) -> dict[str, dict[Code, str]]:
+def column_codes(protocol: Protocol) -> dict[str, dict[Code, str]]:
     """column -> code -> meaning, for the categorical columns of the export tables."""
     items = questionnaire_items(protocol)
     instruments = dict.fromkeys(i["instrument"] for i in items)
@@ -298,12 +298,12 @@ def _codes(protocol: Protocol) -> dict[str, dict[Code, str]]:
 def _item_meaning(item: dict[str, Any]) -> str:
     if (item["text"] == item["text_en"] and item["anchors"] == item["anchors_en"]
             and item["options"] == item["options_en"]):
-        return f"{item['text']} ({_scale(item)})"
-    return (f"{item['text']} ({_scale(item)}); in English: {item['text_en']} "
-            f"({_scale(item, english=True)}); {item['translation']}")
+        return f"{item['text']} ({item_scale(item)})"
+    return (f"{item['text']} ({item_scale(item)}); in English: {item['text_en']} "
+            f"({item_scale(item, english=True)}); {item['translation']}")
 
 
-def _scale(item: dict[str, Any], english: bool = False) -> str:
+def item_scale(item: dict[str, Any], english: bool = False) -> str:
     """An item's type and what it accepts, its attention check and whether it may identify;
     its anchors and options in English if ``english``, else in the study's language."""
     kind = item.get("type", "scale")
@@ -334,7 +334,7 @@ def _scale(item: dict[str, Any], english: bool = False) -> str:
     return text
 
 
-def _table_columns(protocol: Protocol) -> Iterator[tuple[str, tuple[str, str, str]]]:
+def table_columns(protocol: Protocol) -> Iterator[tuple[str, tuple[str, str, str]]]:
     for table, cols in TABLES.items():
         if table == "codebook":
             continue
@@ -347,9 +347,9 @@ def _table_columns(protocol: Protocol) -> Iterator[tuple[str, tuple[str, str, st
 
 def codebook_rows(protocol: Protocol) -> list[dict[str, str]]:
     """The rows of ``codebook.csv``: each column, then each of its codes."""
-    codes = _codes(protocol)
+    codes = column_codes(protocol)
     rows = []
-    for table, (column, kind, description) in _table_columns(protocol):
+    for table, (column, kind, description) in table_columns(protocol):
         rows.append(_row(table, column, kind, "", description))
         if table == "wide":
             continue
@@ -366,84 +366,3 @@ def _row(table: str, column: str, kind: str, code: Code, description: str) -> di
     instrument, value = code if isinstance(code, tuple) else ("", code)
     return {"table": table, "column": column, "type": kind, "instrument": instrument,
             "code": value, "description": description}
-
-
-def codebook_markdown(protocol: Protocol, title: str = "Codebook",
-                      inclusion: Inclusion | None = None,
-                      left_out: Mapping[str, Sequence[int]] | None = None) -> str:
-    """The codebook for people: tables and columns, codes, and the questionnaire items.
-
-    Parameters
-    ----------
-    protocol : Protocol
-        The study's protocol (its conditions, formats and questionnaires).
-    title : str
-        The first heading.
-    inclusion : Inclusion, optional
-        Which participants the export includes (default: withdrawn and test ones left out).
-    left_out : mapping, optional
-        The participants the export left out, by reason (``withdrawn``, ``test``).
-    """
-    codes = _codes(protocol)
-    inclusion = inclusion or Inclusion()
-    lines = [f"# {title}", "", f"Protocol `{protocol.id}`: {protocol.title}.", "",
-             "Every file is UTF-8 CSV with a header row; empty cells are missing values. "
-             "Participants are identified by their numeric `participant` id only.", "",
-             "## Participants in this export", "", _who(inclusion, left_out or {}), ""]
-    current = None
-    for table, (column, kind, description) in _table_columns(protocol):
-        if table != current:
-            current = table
-            lines += ["", f"## {table}.csv", "", "| column | type | description |",
-                      "|---|---|---|"]
-        lines.append(f"| `{column}` | {kind} | {_md(description)} |")
-    lines += ["", "## Codes", ""]
-    for column, values in codes.items():
-        if column == "item":
-            continue
-        lines += [f"### `{column}`", "", "| code | meaning |", "|---|---|"]
-        lines += [f"| `{code}` | {_md(meaning)} |" for code, meaning in values.items()]
-        lines.append("")
-    lines += ["## Analysis tables", "", ANALYSIS_NOTE]
-    for table, cols in ANALYSIS_TABLES.items():
-        lines += ["", f"### {table}.csv", "", "| column | type | description |", "|---|---|---|"]
-        lines += [f"| `{column}` | {kind} | {_md(description)} |"
-                  for column, kind, description in cols]
-    lines += ["", "## Questionnaire items", ""]
-    items = questionnaire_items(protocol)
-    if protocol.language == "en":
-        lines += ["| instrument | item | text | scale | measure |", "|---|---|---|---|---|"]
-        lines += [f"| `{item['instrument']}` | `{item['item']}` | {_md(item['text'])} | "
-                  f"{_md(_scale(item))} | `{item['measure']}` |" for item in items]
-        return "\n".join(lines) + "\n"
-    lines += [f"Participants read the items in `{protocol.language}` (the protocol's "
-              "language); each is given in that language and in English.", "",
-              "| instrument | translation |", "|---|---|"]
-    lines += [f"| `{i}` | {_md(note)} |" for i, note in
-              dict.fromkeys((it["instrument"], it["translation"]) for it in items)]
-    lines += ["", f"| instrument | item | text ({protocol.language}) | scale "
-              f"({protocol.language}) | text (en) | scale (en) | measure |",
-              "|---|---|---|---|---|---|---|"]
-    lines += [f"| `{item['instrument']}` | `{item['item']}` | {_md(item['text'])} | "
-              f"{_md(_scale(item))} | {_md(item['text_en'])} | "
-              f"{_md(_scale(item, english=True))} | `{item['measure']}` |" for item in items]
-    return "\n".join(lines) + "\n"
-
-
-def _who(inclusion: Inclusion, left_out: Mapping[str, Sequence[int]]) -> str:
-    text = (f"This export: {inclusion.describe()} "
-            "By default withdrawn participants (`status` withdrawn, whatever they had answered) "
-            "and test participants (`is_test` true: the experimenter's preview) are left out of "
-            "every table and of the analysis; the options `include_withdrawn` and "
-            "`include_test` (`afs-study export --include-withdrawn --include-test`, the same "
-            "for `afs-study analyze`) include them. Every table has the `status` and `is_test` "
-            "columns, so they can be filtered again later.")
-    for reason in ("withdrawn", "test"):
-        ids = list(left_out.get(reason, ()))
-        if ids:
-            text += f" Left out as {reason}: {len(ids)} (participant {', '.join(map(str, ids))})."
-    return text
-
-
-def _md(text: str) -> str:
-    return " ".join(str(text).split()).replace("|", "\\|")

@@ -37,6 +37,7 @@ import pandas as pd
 from sqlalchemy.orm import Session
 
 from app.analysis import codebook as cb
+from app.analysis.codebook_markdown import codebook_markdown
 from app.analysis.inclusion import Inclusion
 from app.analysis.measures import (
     closing_aspect,
@@ -255,7 +256,7 @@ class StudyExport:
         return pd.DataFrame(cb.codebook_rows(self.protocol), columns=list(cb.CODEBOOK_COLUMNS))
 
     def codebook_markdown(self) -> str:
-        text = cb.codebook_markdown(self.protocol, title=f"Codebook: study {self.study.id} "
+        text = codebook_markdown(self.protocol, title=f"Codebook: study {self.study.id} "
                                                          f"({self.study.protocol_name})",
                                     inclusion=self.inclusion, left_out=self.left_out)
         title, rest = text.split("\n", 1)

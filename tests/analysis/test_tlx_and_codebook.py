@@ -9,7 +9,8 @@ import io
 import pandas as pd
 import pytest
 
-from app.analysis.codebook import codebook_markdown, codebook_rows, questionnaire_items
+from app.analysis.codebook import codebook_rows, questionnaire_items
+from app.analysis.codebook_markdown import codebook_markdown
 from app.analysis.exports import StudyExport
 from app.analysis.pipeline import analyze_study
 from app.analysis.wide import weighted_tlx_lists, wide_columns

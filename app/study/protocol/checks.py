@@ -17,6 +17,7 @@ from app.afs.domains.base import TabularMDP
 from app.afs.domains.grid import GRID_DOMAINS
 from app.study.errors import problem_message
 from app.study.protocol.custom import ITEM_TYPES, CustomItem, questionnaire_problems
+from app.study.protocol.fields import FirstSeen
 from app.study.protocol.schema import (
     MAX_PERMUTED_CONDITIONS,
     ConditionSpec,
@@ -124,12 +125,10 @@ def _cross_checks(s: Mapping[str, Any], base_dir: str | Path | None) -> list[str
         mdp, problem = _check_domain(s["domain"], base_dir)
         problems.extend(problem)
     # conditions
-    first: dict[str, int] = {}
+    names = FirstSeen("conditions", "condition name")
     for i, c in conditions:
-        if c.name in first:
-            problems.append(f"conditions.{i}.name: duplicate condition name {c.name!r} (also "
-                            f"conditions.{first[c.name]})")
-        first.setdefault(c.name, i)
+        if duplicate := names.duplicate(c.name, i, f"conditions.{i}.name"):
+            problems.append(duplicate)
         if c.strategy == "afs_fixed_dam" and formats is not None and c.fixed_format not in formats:
             problems.append(f"conditions.{i}.fixed_format: {c.fixed_format!r} is not among the "
                             f"offered formats {formats}")
@@ -187,24 +186,23 @@ def _check_custom(data: Mapping[str, Any]) -> list[str]:
     raw = data.get("custom_questionnaires")
     raw = raw if isinstance(raw, list) else []
     problems: list[str] = []
-    first: dict[str, int] = {}
+    ids = FirstSeen("custom_questionnaires", "questionnaire id")
     for i, q in enumerate(raw):
         if not isinstance(q, Mapping):
             continue
         path, qid = f"custom_questionnaires.{i}", q.get("id")
         if isinstance(qid, str):
+            duplicate = ids.duplicate(qid, i, f"{path}.id")
             if qid in PLACEMENT:
                 problems.append(f"{path}.id: {qid!r} is a shipped questionnaire's id; choose "
                                 "another")
-            elif qid in first:
-                problems.append(f"{path}.id: duplicate questionnaire id {qid!r} (also "
-                                f"custom_questionnaires.{first[qid]})")
-            first.setdefault(qid, i)
+            elif duplicate:
+                problems.append(duplicate)
         items = q.get("items") if isinstance(q.get("items"), list) else []
         valid = [(j, _try(CustomItem, item)) for j, item in enumerate(items)]
         problems.extend(questionnaire_problems([(j, it) for j, it in valid if it is not None],
                                                path))
-    return problems + _unknown_questionnaires(data, [*PLACEMENT, *first])
+    return problems + _unknown_questionnaires(data, [*PLACEMENT, *ids.first])
 
 
 def _unknown_questionnaires(data: Mapping[str, Any], known: list[str]) -> list[str]:

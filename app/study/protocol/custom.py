@@ -12,6 +12,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints
 
+from app.study.protocol.fields import FirstSeen
+
 #: Every kind of item a protocol's questionnaire may have.
 ITEM_TYPES = ("likert", "slider", "choice", "multi", "number", "text")
 #: The item types that may be attention checks.
@@ -133,11 +135,9 @@ def questionnaire_problems(items: list[tuple[int, CustomItem]], path: str) -> li
     """Item ids unique within a questionnaire (``path``), then each item's own problems;
     ``items`` are the items that validated, each with its index."""
     problems: list[str] = []
-    first: dict[str, int] = {}
+    ids = FirstSeen(f"{path}.items", "item id")
     for i, item in items:
-        if item.id in first:
-            problems.append(f"{path}.items.{i}.id: duplicate item id {item.id!r} (also "
-                            f"{path}.items.{first[item.id]})")
-        first.setdefault(item.id, i)
+        if duplicate := ids.duplicate(item.id, i, f"{path}.items.{i}.id"):
+            problems.append(duplicate)
         problems.extend(item_problems(item, f"{path}.items.{i}"))
     return problems

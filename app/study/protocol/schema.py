@@ -6,31 +6,41 @@ from collections.abc import Mapping, Sequence
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
-from urllib.parse import urlparse
 
 from pydantic import (
     AfterValidator,
-    BaseModel,
-    ConfigDict,
     Field,
     PrivateAttr,
     StringConstraints,
     model_validator,
 )
 
-from app.afs.clustering import make_clusterer
-from app.afs.domains import DOMAIN_NAMES, load_domain
+from app.afs.domains import load_domain
 from app.afs.domains.base import TabularMDP
 from app.afs.domains.grid import build_grid_domain
-from app.afs.formats import FORMAT_NAMES
 from app.afs.learner import LearnerConfig
 from app.afs.memo import memoised
-from app.afs.strategies import STRATEGY_NAMES, StrategyOptions
+from app.afs.strategies import StrategyOptions
 from app.resources import resource_dir
 from app.study.counterbalance import condition_orders
 from app.study.i18n import DEFAULT_LANGUAGE, check_language, gettext_for
 from app.study.protocol.custom import CustomQuestionnaire
-from app.study.questionnaires import PLACEMENT, QUESTIONNAIRE_IDS, SLOTS
+from app.study.protocol.fields import (
+    AfterCondition,
+    AfterConsent,
+    AfterFormat,
+    BeforeCondition,
+    Closing,
+    DomainName,
+    FormatName,
+    Identifier,
+    StrategyName,
+    StrictModel,
+    Text,
+    check_clustering,
+    check_url,
+    unique_names,
+)
 from app.study.wording import TUTORIALS
 
 #: Where bare protocol names are looked up: ``study_protocols/<name>.yaml`` (``app.resources``).
@@ -49,78 +59,6 @@ class ProtocolError(ValueError):
                          + "\n".join(f"  - {p}" for p in self.problems))
 
 
-# -- field types that carry their own checks ----------------------------------------------------
-def _one_of(kind: str, names: Sequence[str]):
-    def check(value: str) -> str:
-        if value not in names:
-            raise ValueError(f"unknown {kind} {value!r}; expected one of {list(names)}")
-        return value
-    return AfterValidator(check)
-
-
-def _check_clustering(value: str) -> str:
-    make_clusterer(value, 1)  # raises ValueError naming the known algorithms
-    return value
-
-
-def _check_url(value: str | None) -> str | None:
-    if value is not None:
-        parts = urlparse(value)
-        if parts.scheme not in ("http", "https") or not parts.netloc:
-            raise ValueError(f"expected an http(s) URL, got {value!r}")
-    return value
-
-
-def _unique(values: list[str]) -> list[str]:
-    seen = {v for i, v in enumerate(values) if v in values[:i]}
-    if seen:
-        raise ValueError(f"listed more than once: {sorted(seen)}")
-    return values
-
-
-#: Identifiers end up in columns of 60 characters or more (a condition in ``steps.condition``).
-Identifier = Annotated[str, StringConstraints(pattern=r"^[a-z][a-z0-9_]*$", max_length=60)]
-def _enum(names: Sequence[str]) -> Any:
-    """The names in the JSON schema too (API clients, the console's editor)."""
-    return Field(json_schema_extra={"enum": list(names)})
-
-
-FormatName = Annotated[str, _one_of("format", FORMAT_NAMES), _enum(FORMAT_NAMES)]
-StrategyName = Annotated[str, _one_of("strategy", STRATEGY_NAMES), _enum(STRATEGY_NAMES)]
-DomainName = Annotated[str, _one_of("domain", DOMAIN_NAMES), _enum(DOMAIN_NAMES)]
-#: A shipped questionnaire's id or one of the protocol's own (``custom_questionnaires``; that
-#: an id names one is checked with the whole protocol).
-QuestionnaireId = Annotated[str, StringConstraints(pattern=r"^[a-z][a-z0-9_]*$", max_length=60),
-                            Field(json_schema_extra={"examples": list(QUESTIONNAIRE_IDS)})]
-Text = Annotated[str, StringConstraints(strip_whitespace=True, min_length=1)]
-
-
-def _scheduled(slot: str) -> Any:
-    """A list of questionnaire ids for ``slot``: each once, a shipped one only where it can be
-    asked (a protocol's own may be asked anywhere)."""
-    def check(ids: list[str]) -> list[str]:
-        _unique(ids)
-        misplaced = [f"{q!r} cannot be asked here (it belongs in "
-                     f"{' or '.join(_slot_path(p) for p in PLACEMENT[q])})"
-                     for q in ids if q in PLACEMENT and slot not in PLACEMENT[q]]
-        if misplaced:
-            raise ValueError("; ".join(misplaced))
-        return ids
-    return Annotated[list[QuestionnaireId], AfterValidator(check)]
-
-
-def _slot_path(slot: str) -> str:
-    return f"training.{slot}" if slot == "after_format" else f"questionnaires.{slot}"
-
-
-AfterConsent, AfterFormat, BeforeCondition, AfterCondition, Closing = (
-    _scheduled(slot) for slot in SLOTS)
-
-
-class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
-
-
 # -- the sections -------------------------------------------------------------------------------
 def shipped_layouts() -> frozenset[str]:
     """The file names of the delivery layouts shipped in ``app/afs/data/delivery``."""
@@ -128,7 +66,7 @@ def shipped_layouts() -> frozenset[str]:
     return frozenset(p.name for p in folder.iterdir() if p.name.endswith(".yaml"))
 
 
-class DomainSpec(_Model):
+class DomainSpec(StrictModel):
     """The domain participants teach the robot in.
 
     ``map`` is an inline text map (grid domains, legend in ``app/afs/data/maps/README.md``);
@@ -182,7 +120,7 @@ def _grid_from_text(name: str, text: str, instance: str) -> TabularMDP:
     return build_grid_domain(name, text, instance=instance)
 
 
-class ConditionSpec(_Model):
+class ConditionSpec(StrictModel):
     """One experimental condition: a selection strategy and its parameters.
 
     ``budget`` is B of Alg. 2 (each round costs C(f) of the format asked); ``n_critical`` the
@@ -195,7 +133,7 @@ class ConditionSpec(_Model):
     budget: float = Field(gt=0)
     n_critical: int | None = Field(default=None, ge=1)
     n_clusters: int = Field(default=3, ge=1)
-    clustering: Annotated[str, AfterValidator(_check_clustering)] = "kmeans"
+    clustering: Annotated[str, AfterValidator(check_clustering)] = "kmeans"
     stopping: Literal["budget", "kld"] = "budget"
     delta: float = Field(default=0.1, ge=0)
     fixed_format: FormatName = "dam"
@@ -222,7 +160,7 @@ class ConditionSpec(_Model):
                                betas=dict(betas or {}), ranking_ties=ranking_ties)
 
 
-class InstructionPage(_Model):
+class InstructionPage(StrictModel):
     """A page of instructions; ``pictures`` shows the renderer's tutorial pictures under it
     (each obstacle up close, a collision, a move that passes over an obstacle)."""
 
@@ -232,7 +170,7 @@ class InstructionPage(_Model):
     pictures: bool = False
 
 
-class TrainingSpec(_Model):
+class TrainingSpec(StrictModel):
     """The training phase: per offered format a tutorial, practice queries, questionnaires.
 
     ``tutorial`` maps format -> text; offered formats it omits get ``wording.TUTORIALS``.
@@ -246,7 +184,7 @@ class TrainingSpec(_Model):
     after_format: AfterFormat = []
 
 
-class QueriesSpec(_Model):
+class QueriesSpec(StrictModel):
     """How questions are put to participants.
 
     ``about_the_same`` offers "About the same" in Ranking; ``tie_labels`` is what such an
@@ -261,7 +199,7 @@ class QueriesSpec(_Model):
     highlight_side_effects: bool = False
 
 
-class PreferenceSpec(_Model):
+class PreferenceSpec(StrictModel):
     """Where the feedback preference model D = <F, psi, C> comes from.
 
     ``self_report``: psi = the participant's ``format_ratings.psi`` / 100, C = its ``effort``
@@ -274,21 +212,21 @@ class PreferenceSpec(_Model):
     cost: dict[FormatName, Annotated[float, Field(gt=0)]] | None = None
 
 
-class QuestionnaireSchedule(_Model):
+class QuestionnaireSchedule(StrictModel):
     after_consent: AfterConsent = []
     before_condition: BeforeCondition = []
     after_condition: AfterCondition = []
     closing: Closing = []
 
 
-class CounterbalancingSpec(_Model):
+class CounterbalancingSpec(StrictModel):
     """How condition orders are assigned; abandoned participants may be left out of the count."""
 
     scheme: Literal["latin_square", "permutation", "fixed"] = "latin_square"
     exclude_abandoned: bool = True
 
 
-class RecruitmentSpec(_Model):
+class RecruitmentSpec(StrictModel):
     """Open recruitment links: ``/join/<code>?<id_parameter>=...``.
 
     ``completion_url`` is the older spelling of ``completion.url`` (still read; a protocol
@@ -297,41 +235,41 @@ class RecruitmentSpec(_Model):
 
     id_parameter: Annotated[str, StringConstraints(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")] = \
         "PROLIFIC_PID"
-    completion_url: Annotated[str | None, AfterValidator(_check_url)] = None
+    completion_url: Annotated[str | None, AfterValidator(check_url)] = None
     abandon_after_minutes: float = Field(default=60, gt=0)
     #: A session not finished this long after its first step ends as timed out (None: never).
     time_limit_minutes: float | None = Field(default=None, gt=0)
     #: Join-link parameters kept with the external ID (exported only in the private export).
     keep_parameters: Annotated[list[Annotated[str, StringConstraints(
-        pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=60)]], AfterValidator(_unique),
+        pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=60)]], AfterValidator(unique_names),
         Field(max_length=10)] = ["STUDY_ID", "SESSION_ID"]
 
 
 CompletionCode = Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9_-]{1,64}$")]
 
 
-class OutcomeCompletion(_Model):
+class OutcomeCompletion(StrictModel):
     """What a session that ended another way than completed shows: its code and URL."""
 
     code: CompletionCode | None = None
-    url: Annotated[str | None, AfterValidator(_check_url)] = None
+    url: Annotated[str | None, AfterValidator(check_url)] = None
 
 
-class ScreeningSpec(_Model):
+class ScreeningSpec(StrictModel):
     """``screen_out_after``: the session ends as screened out after this many failed attention
     checks (None: never; failures are only recorded)."""
 
     screen_out_after: int | None = Field(default=None, ge=1)
 
 
-class CompletionSpec(_Model):
+class CompletionSpec(StrictModel):
     """The end of the session on a recruitment platform: the done page shows ``code`` (what
     the participant submits to be paid) and, with ``url``, sends them there after
     ``redirect_after_seconds`` (0: only a link). Prolific: ``code`` is the study's completion
     code and ``url`` ``https://app.prolific.com/submissions/complete?cc=<code>``."""
 
     code: CompletionCode | None = None
-    url: Annotated[str | None, AfterValidator(_check_url)] = None
+    url: Annotated[str | None, AfterValidator(check_url)] = None
     redirect_after_seconds: float = Field(default=5, ge=0, le=600)
     no_consent: OutcomeCompletion = OutcomeCompletion()
     screened_out: OutcomeCompletion = OutcomeCompletion()
@@ -345,7 +283,7 @@ class CompletionSpec(_Model):
         return other.code, other.url
 
 
-class TLXSpec(_Model):
+class TLXSpec(StrictModel):
     """NASA-TLX: the paper's 7-point subscales or the standard 0-100 in steps of 5; raw or
     weighted (the 15 pairwise comparisons, questionnaire ``nasa_tlx_weights``)."""
 
@@ -353,7 +291,7 @@ class TLXSpec(_Model):
     weighted: bool = False
 
 
-class Protocol(_Model):
+class Protocol(StrictModel):
     """A whole study. Build it with :func:`load_protocol` or :func:`protocol_from_dict`.
 
     ``collect`` names the identifying fields the study explicitly asks for; by default none.
@@ -367,7 +305,7 @@ class Protocol(_Model):
     description: str = ""
     seed: int = Field(default=0, ge=0)
     domain: DomainSpec
-    formats: Annotated[list[FormatName], AfterValidator(_unique)] = Field(min_length=1)
+    formats: Annotated[list[FormatName], AfterValidator(unique_names)] = Field(min_length=1)
     consent: Text
     rules: Text | None = None
     instructions: list[InstructionPage] = []
@@ -383,7 +321,7 @@ class Protocol(_Model):
     recruitment: RecruitmentSpec = RecruitmentSpec()
     completion: CompletionSpec = CompletionSpec()
     tlx: TLXSpec = TLXSpec()
-    collect: Annotated[list[Identifier], AfterValidator(_unique)] = []
+    collect: Annotated[list[Identifier], AfterValidator(unique_names)] = []
     #: The participant pages' language (a BCP 47 tag whose language has a catalogue); the
     #: protocol's own texts are shown as written.
     language: Annotated[str, AfterValidator(check_language)] = DEFAULT_LANGUAGE
@@ -423,7 +361,7 @@ class Protocol(_Model):
         if not isinstance(url, str) or "url" in completion:
             return data
         try:
-            _check_url(url)
+            check_url(url)
         except ValueError:  # reported at recruitment.completion_url
             return data
         return {**data, "completion": {**completion, "url": url}}
