@@ -31,8 +31,8 @@ tree; a tree is built only for a row it has not seen (or, with bootstrap, left o
 sample). The predicted class, the first of highest mean probability, is unchanged: per-tree
 values are the same fractions, summed in the same order.
 
-The direct use of the builder is checked once per process against
-``DecisionTreeClassifier._fit`` (:func:`fast_trees_available`); if the installed scikit-learn
+The direct use of the builder (``app.afs.trees``) is checked once per process against
+``DecisionTreeClassifier._fit`` (``trees.fast_trees_available``); if the installed scikit-learn
 builds differently, or anything fails, trees go through ``DecisionTreeClassifier._fit``, which
 is slower but needs no such check. ``tests/afs/test_nse_model.py`` compares whole searches with
 ``RandomizedSearchCV`` and forests with ``RandomForestClassifier``.
@@ -40,22 +40,23 @@ is slower but needs no such check. ``tests/afs/test_nse_model.py`` compares whol
 
 from __future__ import annotations
 
-import numbers
-import warnings
 from collections.abc import Mapping
-from functools import cache
 from typing import Any, NamedTuple
 
 import numpy as np
-import sklearn
 from sklearn.ensemble import RandomForestClassifier
 from sklearn.tree import DecisionTreeClassifier
 
 from app.afs.labels import highest_score_label
 from app.afs.memo import memoised
-
-_INT32_MAX = np.iinfo(np.int32).max  # scikit-learn's bound for per-tree seeds and max_depth
-_SKLEARN_VERSION = tuple(int(part) for part in sklearn.__version__.split(".")[:2])
+from app.afs.trees import (
+    INT32_MAX,
+    build_tree,
+    fast_params,
+    fast_trees_available,
+    max_features_of,
+    sklearn_tree,
+)
 
 
 class ForestRecipe(NamedTuple):
@@ -163,7 +164,7 @@ class FittedForest:
         self._grows = full and (depth is None or depth >= self.data.depth_bound)
         self._always_pure = self._grows and (every_feature or not recipe.bootstrap)
         self._pure: dict[int, bool] = {}
-        self._build = _build_tree if fast and fast_trees_available() else _sklearn_tree
+        self._build = build_tree if fast and fast_trees_available() else sklearn_tree
 
     def _tree(self, t: int) -> Any:
         if t not in self._trees:
@@ -281,7 +282,7 @@ def weights_are_exact(recipe: ForestRecipe) -> bool:
 
 
 def _recipe_traits(recipe: ForestRecipe, n_features: int) -> tuple[bool, bool, bool]:
-    """(built by ``_build_tree``, grows until pure or one row per leaf when no depth limit
+    """(built by ``build_tree``, grows until pure or one row per leaf when no depth limit
     binds, tries every feature at each split), memoised per recipe.
 
     Without a weight of 0 any drawn non-constant feature splits a node; with one (a bootstrap
@@ -292,115 +293,19 @@ def _recipe_traits(recipe: ForestRecipe, n_features: int) -> tuple[bool, bool, b
            tuple(sorted((k, repr(v)) for k, v in recipe.tree_params.items())), n_features)
     if key not in _TRAITS:
         p = recipe.tree_params
-        fast = _fast_params(p)
+        fast = fast_params(p)
         grows = (fast and weights_are_exact(recipe) and not p.get("min_impurity_decrease")
                  and not p.get("min_weight_fraction_leaf"))
         _TRAITS[key] = (fast, grows,
-                        _max_features(p.get("max_features"), n_features) >= n_features)
+                        max_features_of(p.get("max_features"), n_features) >= n_features)
     return _TRAITS[key]
 
 
 _TRAITS: dict[tuple, tuple[bool, bool, bool]] = {}
 
 
-def _max_features(value: Any, n_features: int) -> int:
-    if value is None:
-        return n_features
-    if value == "sqrt":
-        return max(1, int(np.sqrt(n_features)))
-    if value == "log2":
-        return max(1, int(np.log2(n_features)))
-    return int(value)
-
-
 @memoised("participants", maxsize=256)
 def _tree_seeds(seed: int, n_estimators: int) -> tuple[int, ...]:
     """The trees' seeds of ``RandomForestClassifier(random_state=seed)``: one ``randint`` each."""
     seeds = np.random.RandomState(seed)
-    return tuple(int(seeds.randint(_INT32_MAX)) for _ in range(n_estimators))
-
-
-def _sklearn_tree(tree_params: Mapping[str, Any], random_state: np.random.RandomState,
-                  X32: np.ndarray, y_col: np.ndarray, weights: np.ndarray | None,
-                  n_classes: int) -> DecisionTreeClassifier:
-    """One tree as the forest builds it.
-
-    ``random_state`` is freshly seeded with the tree's seed (the tree draws from it as from
-    ``check_random_state(seed)``).
-    """
-    tree = DecisionTreeClassifier(**tree_params, random_state=random_state)
-    return tree._fit(X32, y_col, sample_weight=weights, check_input=False)
-
-
-def _fast_params(tree_params: Mapping[str, Any]) -> bool:
-    """Whether ``_build_tree`` covers these parameters (no pruning, leaf limit or constraints)."""
-    p = tree_params
-    return (p.get("max_leaf_nodes") is None and not p.get("ccp_alpha")
-            and p.get("monotonic_cst") is None
-            and p.get("criterion") in ("gini", "entropy", "log_loss")
-            and isinstance(p.get("min_samples_leaf", 1), numbers.Integral)
-            and isinstance(p.get("min_samples_split", 2), numbers.Integral)
-            and (p.get("max_features") is None or p.get("max_features") in ("sqrt", "log2")
-                 or isinstance(p.get("max_features"), numbers.Integral)))
-
-
-def _build_tree(tree_params: Mapping[str, Any], random_state: np.random.RandomState,
-                X32: np.ndarray, y_col: np.ndarray, weights: np.ndarray | None,
-                n_classes: int) -> Any:
-    """``_sklearn_tree``'s ``tree_`` (a ``sklearn.tree._tree.Tree``), built without validation."""
-    from sklearn.tree._classes import CRITERIA_CLF, DENSE_SPLITTERS
-    from sklearn.tree._tree import DepthFirstTreeBuilder, Tree
-
-    n_features = X32.shape[1]
-    max_features = _max_features(tree_params.get("max_features"), n_features)
-    leaf = int(tree_params.get("min_samples_leaf", 1))
-    split = max(int(tree_params.get("min_samples_split", 2)), 2 * leaf)
-    max_depth = tree_params.get("max_depth")
-    classes = np.array([n_classes], dtype=np.intp)
-    criterion = CRITERIA_CLF[tree_params.get("criterion", "gini")](1, classes)
-    # DecisionTreeClassifier._fit: the leaf's weight bound is a fraction of the total weight.
-    total = float(len(X32)) if weights is None else float(np.sum(weights))
-    min_weight_leaf = float(tree_params.get("min_weight_fraction_leaf", 0.0)) * total
-    splitter = DENSE_SPLITTERS["best"](criterion, max_features, leaf, min_weight_leaf,
-                                       random_state, None)
-    tree = Tree(n_features, classes, 1, *_tree_categories(n_features))
-    DepthFirstTreeBuilder(splitter, split, leaf, min_weight_leaf,
-                          _INT32_MAX if max_depth is None else max_depth,
-                          float(tree_params.get("min_impurity_decrease", 0.0))).build(
-        tree, X32, y_col, weights, None)
-    return tree
-
-
-def _tree_categories(n_features: int) -> tuple[np.ndarray, ...]:
-    """``Tree``'s arguments after ``n_outputs``: from scikit-learn 1.10 on, the number of
-    categories of each feature (-1: numerical, as every feature here is), before it nothing."""
-    if _SKLEARN_VERSION < (1, 10):
-        return ()
-    return (np.full(n_features, -1, dtype=np.intp),)
-
-
-@cache
-def fast_trees_available() -> bool:
-    """Whether ``_build_tree`` gives exactly ``_sklearn_tree``'s probabilities (checked once)."""
-    rng = np.random.default_rng(0)
-    X32 = rng.integers(0, 3, size=(40, 4)).astype(np.float32)
-    y_col = rng.integers(0, 3, size=(40, 1)).astype(np.float64)
-    weights = np.bincount(rng.integers(0, 40, 40), minlength=40).astype(np.float64)
-    grid = [{"criterion": c, "max_features": f, "max_depth": d, "min_samples_leaf": leaf,
-             "min_samples_split": 2, "min_impurity_decrease": 0.0,
-             "min_weight_fraction_leaf": frac}
-            for c in ("gini", "entropy") for f in ("sqrt", None) for d in (None, 2)
-            for leaf in (1, 2) for frac in (0.0, 0.1)]
-    try:
-        same = all(np.array_equal(
-            _build_tree(p, np.random.RandomState(seed), X32, y_col, w, 3).predict(X32)[:, :3],
-            _sklearn_tree(p, np.random.RandomState(seed), X32, y_col, w, 3).predict_proba(
-                X32, check_input=False))
-            for seed, p in enumerate(grid) for w in (None, weights))
-    except Exception:  # any change of the private builder API: use the public path
-        same = False
-    if not same:  # tests/afs/test_forest_versions.py fails on a supported version
-        warnings.warn(f"scikit-learn {sklearn.__version__}: trees are built through "
-                      "DecisionTreeClassifier._fit, several times slower (see "
-                      "benchmarks/learner_step.py --slow-trees)", RuntimeWarning, stacklevel=2)
-    return same
+    return tuple(int(seeds.randint(INT32_MAX)) for _ in range(n_estimators))

@@ -387,13 +387,6 @@ class DeliveryScene(FrameChecks, Renderer):
         is a point between cells)."""
         return self.camera.pixels(np.array([[*self.table.centre(*cell), height]]))[0]
 
-    def cell_corners(self, cell: Any) -> np.ndarray:
-        """World corners of a cell on the table, shape (4, 3), in order around it."""
-        x, y = self.table.centre(*cell)
-        h = self.table.cell / 2
-        return np.array([(x - h, y - h, 0.0), (x + h, y - h, 0.0), (x + h, y + h, 0.0),
-                         (x - h, y + h, 0.0)])
-
     def close(self) -> None:
         self._finalizer()
 

@@ -94,6 +94,13 @@ class Table:
         return np.array([(x - (self.width - 1) / 2) * self.cell,
                          ((self.height - 1) / 2 - y) * self.cell])
 
+    def corners(self, cell: Any) -> np.ndarray:
+        """World corners of a cell on the table, shape (4, 3), in order around it."""
+        x, y = self.centre(*cell)
+        h = self.cell / 2
+        return np.array([(x - h, y - h, 0.0), (x + h, y - h, 0.0), (x + h, y + h, 0.0),
+                         (x - h, y + h, 0.0)])
+
     def travel_tip(self, cell: Any, carrying: str | None, lifted: bool = False) -> np.ndarray:
         """Fingertips above ``cell`` (possibly fractional) at the travelling height: high when
         empty, low when carrying, a little higher when carrying over a bin or an object."""

@@ -52,7 +52,7 @@ class FrameCover:
 
 def cell_mask(scene: DeliveryScene, cell: tuple[int, int]) -> np.ndarray:
     """The pixels of a cell of the table: its corners projected with the scene's camera."""
-    return _mask(scene, scene.cell_corners(cell))
+    return _mask(scene, scene.table.corners(cell))
 
 
 def _mask(scene: DeliveryScene, world_corners: np.ndarray) -> np.ndarray:

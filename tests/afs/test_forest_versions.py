@@ -16,7 +16,7 @@ import numpy as np
 import sklearn
 from packaging.requirements import Requirement
 
-from app.afs import forest
+from app.afs import trees
 
 
 def _declared_range() -> Requirement | None:
@@ -42,7 +42,7 @@ def test_the_installed_scikit_learn_is_one_the_project_declares() -> None:
 def test_the_fast_tree_path_is_available_on_this_scikit_learn() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # the fallback's warning fails the test too
-        available = forest.fast_trees_available.__wrapped__()
+        available = trees.fast_trees_available.__wrapped__()
     assert available, f"scikit-learn {sklearn.__version__}: the fast tree path is unavailable"
 
 
@@ -50,10 +50,10 @@ def test_a_missing_fast_path_is_said_not_silent(monkeypatch) -> None:
     def broken(*args, **kwargs):
         raise TypeError("the private builder changed")
 
-    monkeypatch.setattr(forest, "_build_tree", broken)
+    monkeypatch.setattr(trees, "build_tree", broken)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        assert forest.fast_trees_available.__wrapped__() is False
+        assert trees.fast_trees_available.__wrapped__() is False
     assert any("slower" in str(w.message) for w in caught)
 
 
@@ -62,7 +62,7 @@ def test_the_fast_path_builds_scikit_learns_tree() -> None:
     X32 = rng.integers(0, 4, size=(30, 3)).astype(np.float32)
     y_col = rng.integers(0, 2, size=(30, 1)).astype(np.float64)
     params = {"criterion": "entropy", "max_features": None, "max_depth": None}
-    fast = forest._build_tree(params, np.random.RandomState(7), X32, y_col, None, 2)
-    public = forest._sklearn_tree(params, np.random.RandomState(7), X32, y_col, None, 2)
+    fast = trees.build_tree(params, np.random.RandomState(7), X32, y_col, None, 2)
+    public = trees.sklearn_tree(params, np.random.RandomState(7), X32, y_col, None, 2)
     np.testing.assert_array_equal(fast.predict(X32)[:, :2],
                                   public.predict_proba(X32, check_input=False))

@@ -101,7 +101,7 @@ def test_the_check_sees_an_arm_that_covers_a_cell(delivery):
     (which is why the camera looks from the front left)."""
     with DeliveryScene(delivery, SETTINGS) as scene:
         step = ClipRequest.move(delivery, find_step_state(delivery), "right").step
-        scene.camera = Camera.framing(np.array([scene.cell_corners(c) for c in ((0, 0), (5, 4))]
+        scene.camera = Camera.framing(np.array([scene.table.corners(c) for c in ((0, 0), (5, 4))]
                                                ).reshape(-1, 3), 45.0, 89.0, 3.0,
                                       SETTINGS.width, SETTINGS.height)
         worst = max(max(f.cells.values()) for f in visibility(scene, step))
