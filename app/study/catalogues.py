@@ -1,6 +1,6 @@
 """Keeping the catalogues current: extract the messages (``babel.cfg``) and update each one.
 
-Run from a checkout (``python -m app.study.i18n``). English, the source language, gets every
+Run from a checkout (``python -m app.study.catalogues``). English, the source language, gets every
 message id as its own translation, so that every catalogue is complete in the same way; a new
 message in another catalogue is left untranslated (and the catalogue test fails until it is).
 """
@@ -49,7 +49,7 @@ def update_catalogues() -> None:
             catalog = Catalog(locale=language, domain=DOMAIN, project="afs-study")
             catalog.update(template, no_fuzzy_matching=True)
         catalog.header_comment = (f"# The afs-study participant pages: the {language} catalogue.\n"
-                                  "# Updated by `python -m app.study.i18n`; see babel.cfg.")
+                                  "# Updated by `python -m app.study.catalogues`; see babel.cfg.")
         catalog.fuzzy = False  # the header: a fuzzy header is left out when compiled
         catalog.version = "1"
         catalog.msgid_bugs_address = ""
@@ -62,3 +62,7 @@ def update_catalogues() -> None:
         with path.open("wb") as f:
             write_po(f, catalog, width=100, omit_header=False, sort_output=True,
                      include_lineno=False)
+
+
+if __name__ == "__main__":  # re-extract the messages and update every catalogue
+    update_catalogues()

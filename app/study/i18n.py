@@ -4,7 +4,7 @@ Every word a participant reads that is not the protocol's own text is an English
 the source (marked ``_()`` / ``N_()`` in Python, ``_()`` in the templates) with its translation
 in ``app/locale/<language>/LC_MESSAGES/messages.po``. The ``.po`` files are the only copy: they
 are compiled in memory when first used, so a wheel carries nothing else. ``python -m
-app.study.i18n`` re-extracts the messages (``babel.cfg``) and updates every catalogue.
+app.study.catalogues`` re-extracts the messages (``babel.cfg``) and updates every catalogue.
 
 Adding a language: one catalogue file (``app/locale/<lang>/LC_MESSAGES/messages.po``) and its
 code in :data:`LANGUAGES`.
@@ -85,9 +85,3 @@ def number(value: float, language: str) -> str:
 def percent(fraction: float, language: str) -> str:
     """``fraction`` as a percentage in the language's way (``0.4`` -> ``40 %`` in German)."""
     return format_percent(fraction, locale=catalogue_of(language))
-
-
-if __name__ == "__main__":  # re-extract the messages and update every catalogue
-    from app.study.catalogues import update_catalogues
-
-    update_catalogues()

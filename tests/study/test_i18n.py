@@ -41,7 +41,7 @@ def test_translations_keep_their_placeholders(language: str) -> None:
 
 @pytest.mark.parametrize("language", LANGUAGES)
 def test_catalogues_are_current_with_the_sources(language: str) -> None:
-    """An extraction (``python -m app.study.i18n``) would find nothing new and drop nothing."""
+    """An extraction (``python -m app.study.catalogues``) would find nothing new or drop any."""
     extracted = {m.id for m in extract() if m.id}
     assert extracted >= set(MESSAGES.values())
     assert {m.id for m in read_catalogue(language) if m.id} == extracted
