@@ -112,10 +112,12 @@ class FeedbackFormat:
         return [self._query(int(s), mdp, policy, rng, offered_actions(mdp, int(s), actions))
                 for s in states]
 
-    def answer(self, query: Query, answer: Answer) -> Answer:
-        """A typed answer in its one normal form (:meth:`normalize`), once it is checked to be
-        of this format's kind: called where an answer is made, so the learner and the label
-        mapping take it as it is.
+    def answer(self, query: Query, answer: Answer, tie_rule: str = "none",
+               rng: np.random.Generator | None = None) -> Answer:
+        """A typed answer in its one final form, once it is checked to be of this format's
+        kind: normalised (:meth:`normalize`) and an "about the same" resolved by ``tie_rule``
+        (:func:`resolve_tie`, drawing from ``rng``). Called where an answer is given, and only
+        there, so the learner and the label mapping take it as it is.
 
         Raises
         ------
@@ -125,7 +127,12 @@ class FeedbackFormat:
         if answer.kind != self.answer_kind:
             raise AnswerError("answer", f"a {answer.kind} answer does not answer a "
                                         f"{self.name} query")
-        return self.normalize(query, answer)
+        answer = self.normalize(query, answer)
+        if tie_rule == "none":
+            return answer
+        if rng is None:
+            raise ValueError(f"tie rule {tie_rule!r} needs a generator")
+        return resolve_tie(query, answer, tie_rule, rng)
 
     def normalize(self, query: Query, answer: Answer) -> Answer:
         """The one form of an answer that can be given two ways (by default, itself)."""

@@ -135,7 +135,9 @@ def answer_step(ctx: SessionContext, state: Mapping[str, Any], step_id: int, bod
         return Outcome(ended, current_step(ctx, ended))
     if not isinstance(body, Mapping):
         raise InvalidError.at("body", "must be a JSON object", "model_type")
-    digest = _digest(body)
+    # A re-post is recognised by what it says, whatever its clocks.
+    canonical = {k: v for k, v in body.items() if k not in CLIENT_TIMING}
+    digest = hashlib.sha256(json.dumps(canonical, sort_keys=True).encode()).hexdigest()[:32]
     last = state.get("last")
     if last and step_id == last["step_id"] and digest == last["digest"]:
         validate(ClientTiming, body)  # a retry's clocks may differ: check them
@@ -204,11 +206,6 @@ def _copy_state(state: Mapping[str, Any]) -> dict[str, Any]:
     new["batch_answers"] = list(state["batch_answers"])
     new["results"] = dict(state["results"])
     return new
-
-
-def _digest(body: Mapping[str, Any]) -> str:
-    canonical = {k: v for k, v in body.items() if k not in CLIENT_TIMING}
-    return hashlib.sha256(json.dumps(canonical, sort_keys=True).encode()).hexdigest()[:32]
 
 
 def _enter_stage(ctx: SessionContext, state: dict[str, Any]) -> list[Record]:

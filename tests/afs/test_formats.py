@@ -153,6 +153,8 @@ def test_ranking_tie_is_typed_and_writes_no_labels_until_resolved(tiny_vase):
     for seed in range(20):
         rng = np.random.default_rng(seed)
         resolved = resolve_tie(query, tie, "random", rng)
+        # The format's final form of an answer resolves it the same way, from the same draws.
+        assert fmt.answer(query, tie, "random", np.random.default_rng(seed)) == resolved
         assert resolved.tie and resolved.preferred in query.options
         picks.add(resolved.preferred)
         # The paper's rule: the picked action acceptable, the other unacceptable.

@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 from app.afs.domains.base import TabularMDP
-from app.afs.formats import Answer, AnswerError, Query, get_format, resolve_tie
+from app.afs.formats import Answer, AnswerError, Query, get_format
 from app.afs.streams import tie_stream
 from app.study.bodies import FORMAT_BODIES, FormatBody, Skip
 from app.study.context import ClipLink, SessionContext
@@ -99,9 +99,9 @@ def answer_query(ctx: SessionContext, query: Query, body: FormatBody | Skip, sta
     """The validated body as its typed answer (None for a skip) and the stored row of it, with
     the labels it writes; ``InvalidError`` when it does not fit the query.
 
-    "About the same" is resolved here, and only here, by the protocol's ``queries.tie_labels``
-    (with a generator of the participant's seed and the step), so the stored answer, its labels
-    and what the learner learns are one and the same.
+    "About the same" is resolved here, and only here (``FeedbackFormat.answer``), by the
+    protocol's ``queries.tie_labels`` with a generator of the participant's seed and the step,
+    so the stored answer, its labels and what the learner learns are one and the same.
     """
     mdp, fmt = ctx.mdp, get_format(query.format)
     answer = None
@@ -109,11 +109,11 @@ def answer_query(ctx: SessionContext, query: Query, body: FormatBody | Skip, sta
         if getattr(body, "tie", None) and not ctx.protocol.queries.about_the_same:
             raise InvalidError.at("tie", "this study does not offer \"About the same\"")
         try:
-            answer = fmt.answer(query, body.to_answer(query, mdp))
+            answer = fmt.answer(query, body.to_answer(query, mdp),
+                                ctx.protocol.queries.tie_labels,
+                                tie_stream(state["seed"], state["step_id"]))
         except AnswerError as exc:
             raise InvalidError.at(exc.field, exc.message) from None
-        answer = resolve_tie(query, answer, ctx.protocol.queries.tie_labels,
-                             tie_stream(state["seed"], state["step_id"]))
     names = mdp.action_names
     labels = [] if answer is None else fmt.labels(query, answer, mdp)
     return answer, ResponseRecord(
