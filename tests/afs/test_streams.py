@@ -38,9 +38,7 @@ def test_a_stream_is_the_same_whenever_it_is_asked_for():
 @pytest.mark.parametrize("seed", [0, 7, 123])
 def test_a_learners_components_draw_from_different_streams(delivery, seed):
     learner = make_learner("afs", delivery, KINOVA_PREFERENCES, LearnerConfig(seed=seed))
-    draws = {"learner": learner.rng.bit_generator.state,
-             "ties": learner.tie_rng.bit_generator.state}
-    assert draws["learner"] != draws["ties"]
+    assert stream(seed, "learner").random() != stream(seed, "prior").random()
     human = stream(seed, "human")
     assert learner.rng.random() != human.random()
     # The NSE model's and the clustering's seeds are per run, not one for every trial.
