@@ -127,11 +127,17 @@ def answer_step(ctx: SessionContext, state: Mapping[str, Any], step_id: int, bod
     ``sent_at`` is the clock read once the next step is ready to be sent (after any retraining),
     which is when the next step counts as served; by default ``now``. Re-posting the answer
     that moved the session to its current step returns the current step with
-    ``duplicate=True`` and no records (double clicks, retries).
+    ``duplicate=True`` and no records (double clicks, retries). A session past its time limit
+    ends as timed out instead, whatever was posted (:func:`time_out`).
     """
+    ended = time_out(ctx, state, datetime.fromisoformat(now))
+    if ended is not None:
+        return Outcome(ended, current_step(ctx, ended))
     if not isinstance(body, Mapping):
         raise InvalidError.at("body", "must be a JSON object", "model_type")
-    digest = _digest(body)
+    # A re-post is recognised by what it says, whatever its clocks.
+    canonical = {k: v for k, v in body.items() if k not in CLIENT_TIMING}
+    digest = hashlib.sha256(json.dumps(canonical, sort_keys=True).encode()).hexdigest()[:32]
     last = state.get("last")
     if last and step_id == last["step_id"] and digest == last["digest"]:
         validate(ClientTiming, body)  # a retry's clocks may differ: check them
@@ -200,11 +206,6 @@ def _copy_state(state: Mapping[str, Any]) -> dict[str, Any]:
     new["batch_answers"] = list(state["batch_answers"])
     new["results"] = dict(state["results"])
     return new
-
-
-def _digest(body: Mapping[str, Any]) -> str:
-    canonical = {k: v for k, v in body.items() if k not in CLIENT_TIMING}
-    return hashlib.sha256(json.dumps(canonical, sort_keys=True).encode()).hexdigest()[:32]
 
 
 def _enter_stage(ctx: SessionContext, state: dict[str, Any]) -> list[Record]:
