@@ -16,10 +16,9 @@ from app.afs.domains.base import TabularMDP
 from app.afs.memo import LRUCache
 from app.afs.nse_model import ModelCache
 from app.db.models import Participant, Study
-from app.render import ClipCache, ClipIndex, study_render_settings
+from app.render import ClipCache, ClipIndex, render_settings
 from app.study.context import ClipLink, ClipLinks, Picture, SessionContext
 from app.study.protocol import Protocol, protocol_from_dict
-from app.study.wording import board_words
 
 
 def now() -> datetime:
@@ -96,8 +95,7 @@ class Runtime:
         if self.clip_cache is None:
             return None
         return self.clip_cache.index(
-            mdp, study_render_settings(mdp, protocol.queries.highlight_side_effects,
-                                       board_words(protocol.language), **self.clip_options))
+            mdp, render_settings(protocol.queries.highlight_side_effects, **self.clip_options))
 
     def clip_index(self, study: Study) -> ClipIndex | None:
         """The pictures ``study`` may serve (``app.api.routes.clips``)."""
@@ -139,7 +137,7 @@ def clip_links(study_id: int, mdp: TabularMDP, index: ClipIndex | None) -> ClipL
              for (s, a, n), c in index.outcomes.items()}
     return ClipLinks(steps=steps, stills={s: url(name) for s, name in index.stills.items()},
                      tutorial=tuple(Picture(url(t.name), t.caption, t.duration_ms)
-                                    for t in index.tutorial))
+                                    for t in index.tutorial), sides=dict(index.sides))
 
 
 def iso(moment: datetime) -> str:

@@ -37,7 +37,6 @@ from app.render.clips import (
     policy_rollout,
     reference_policies,
     renderer_class,
-    study_render_settings,
 )
 from app.render.encode import MEDIA_TYPE, decode, encode
 from app.render.prerender import PrerenderReport, prerender, prerender_domain
@@ -48,5 +47,5 @@ __all__ = [
     "ClipRequest", "Frames", "PrerenderReport", "RenderSettings", "Renderer", "Step",
     "TutorialClip", "TutorialExample", "clip_requests", "decode", "encode", "make_renderer",
     "move_steps", "policy_rollout", "prerender", "prerender_domain", "reference_policies",
-    "render_settings", "renderer_class", "study_render_settings", "tutorial_examples",
+    "render_settings", "renderer_class", "tutorial_examples",
 ]

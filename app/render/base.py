@@ -23,7 +23,7 @@ from PIL import ImageDraw
 from app.afs.domains.base import TabularMDP
 
 #: Bumped whenever a renderer draws differently, so cached clips of an older look are not served.
-RENDERER_VERSION = "2"
+RENDERER_VERSION = "3"  # 3: no words on the board (the page prints them beside it)
 
 
 @dataclass(frozen=True)
@@ -56,9 +56,10 @@ class RenderSettings:
         would tell the participant the answer.
     arrows : bool
         Draw the white dotted arrow of a move (the paper's interface shows one).
-    directions : tuple of str
-        The words printed on the board's sides (delivery), for up, down, left and right: in
-        the study's language, so part of every cache key.
+
+    Nothing in a picture is written in a language: the words saying which side of a board
+    seen corner-on is which (:meth:`Renderer.board_sides`) are the page's, so one set of clips
+    serves a study in any language.
     """
 
     width: int = 640
@@ -71,13 +72,8 @@ class RenderSettings:
     effort: int = 1
     highlight_side_effects: bool = False
     arrows: bool = True
-    directions: tuple[str, str, str, str] = ("UP", "DOWN", "LEFT", "RIGHT")
 
     def __post_init__(self) -> None:
-        if len(self.directions) != 4 or not all(isinstance(d, str) and d.strip()
-                                                for d in self.directions):
-            raise ValueError(f"directions must be four words (up, down, left, right), got "
-                             f"{self.directions!r}")
         if self.width < 16 or self.height < 16:
             raise ValueError(f"frames must be at least 16 x 16 pixels, got "
                              f"{self.width} x {self.height}")
@@ -97,14 +93,11 @@ class RenderSettings:
         return self.start_ms + self.motion_ms + self.end_ms
 
 
-def render_settings(highlight_side_effects: bool = False,
-                    directions: Sequence[str] | None = None, **options: Any) -> RenderSettings:
+def render_settings(highlight_side_effects: bool = False, **options: Any) -> RenderSettings:
     """The render settings of a study, the same for ``afs-study render`` and a server: the
     defaults with the study's ``highlight_side_effects`` (its protocol's
-    ``queries.highlight_side_effects``) and board ``directions`` (its language's words,
-    ``app.study.wording.board_words``), overridden by ``options`` (RenderSettings fields)."""
-    chosen = {} if directions is None else {"directions": tuple(directions)}
-    return RenderSettings(**{"highlight_side_effects": bool(highlight_side_effects), **chosen,
+    ``queries.highlight_side_effects``), overridden by ``options`` (RenderSettings fields)."""
+    return RenderSettings(**{"highlight_side_effects": bool(highlight_side_effects),
                              **options})
 
 
@@ -231,8 +224,6 @@ class Renderer(ABC):
 
     #: Domains this renderer can draw.
     domains: tuple[str, ...] = ()
-    #: Whether its pictures carry ``settings.directions`` (the words on the board's sides).
-    prints_directions: bool = False
 
     def __init__(self, mdp: TabularMDP, settings: RenderSettings | None = None) -> None:
         if mdp.name not in self.domains:
@@ -279,6 +270,13 @@ class Renderer(ABC):
         """A function giving requests that share frames the same key, so pre-rendering hands
         them to one process together (by default every request is on its own)."""
         return lambda request: request
+
+    @classmethod
+    def board_sides(cls, mdp: TabularMDP, settings: RenderSettings) -> dict[str, str]:
+        """For a board seen at an angle, the corner of the picture (``top-left``, ...) where
+        each side lies, by the move towards it (``up``, ...): the page writes the side's name
+        there, beside the picture. Empty where up is up (a top-down picture)."""
+        return {}
 
     @classmethod
     def ends_apart(cls, mdp: TabularMDP, step: Step) -> bool:

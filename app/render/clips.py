@@ -36,7 +36,6 @@ from app.render.base import (
     RenderSettings,
     Step,
     clip_key,
-    render_settings,
     scene_key,
     settings_key,
 )
@@ -57,16 +56,6 @@ def renderer_class(mdp: TabularMDP) -> type[Renderer]:
         if mdp.name in cls.domains:
             return cls
     raise ValueError(f"no renderer draws the domain {mdp.name!r}")
-
-
-def study_render_settings(mdp: TabularMDP, highlight_side_effects: bool = False,
-                          directions: Sequence[str] | None = None,
-                          **options: Any) -> RenderSettings:
-    """:func:`render_settings` for ``mdp``, with the board ``directions`` only where its
-    renderer prints them (a grid domain's clips are the same in every language)."""
-    if not renderer_class(mdp).prints_directions:
-        directions = None
-    return render_settings(highlight_side_effects, directions, **options)
 
 
 def make_renderer(mdp: TabularMDP, settings: RenderSettings | None = None) -> Renderer:
@@ -202,6 +191,10 @@ class ClipIndex:
         The file name of a still of every state.
     tutorial : tuple of TutorialClip
         Pictures for the tutorials (empty for domains without any).
+    sides : mapping of str -> str
+        Where the page writes the name of each side of a board seen at an angle: the corner
+        of the picture (``top-left``, ...) by the move towards it (``up``, ...); empty for a
+        top-down picture (:meth:`Renderer.board_sides`).
     """
 
     scene: str
@@ -212,6 +205,7 @@ class ClipIndex:
     outcomes: Mapping[tuple[int, str, int], ClipInfo]
     stills: Mapping[int, str]
     tutorial: tuple[TutorialClip, ...] = ()
+    sides: Mapping[str, str] = field(default_factory=dict)
     _names: frozenset[str] = field(default=frozenset(), repr=False, compare=False)
 
     def move(self, state: int, action: str, next_state: int | None = None) -> ClipInfo | None:
@@ -249,7 +243,7 @@ class ClipIndex:
                 "moves": {f"{s}/{a}": info(c) for (s, a), c in self.moves.items()},
                 "outcomes": {f"{s}/{a}/{n}": info(c) for (s, a, n), c in self.outcomes.items()},
                 "stills": {str(s): name for s, name in self.stills.items()},
-                "tutorial": [vars(t).copy() for t in self.tutorial]}
+                "tutorial": [vars(t).copy() for t in self.tutorial], "sides": dict(self.sides)}
 
 
 # -- the cache ---------------------------------------------------------------------------------
@@ -328,7 +322,8 @@ class ClipCache:
         if not needed <= present:
             return None
         return ClipIndex(namer.scene, MEDIA_TYPE, settings.width, settings.height, moves,
-                         outcomes, stills, tuple(tutorial), frozenset(needed))
+                         outcomes, stills, tuple(tutorial), cls.board_sides(mdp, settings),
+                         frozenset(needed))
 
     # -- writing (pre-rendering only) -------------------------------------------------------
     def missing(self, mdp: TabularMDP, requests: Iterable[ClipRequest],

@@ -14,8 +14,8 @@ import time
 from pathlib import Path
 
 from app.afs.domains import DOMAIN_NAMES, load_domain
-from app.render.base import RenderSettings
-from app.render.clips import DEFAULT_CACHE_DIR, ClipCache, clip_requests, study_render_settings
+from app.render.base import RenderSettings, render_settings
+from app.render.clips import DEFAULT_CACHE_DIR, ClipCache, clip_requests
 from app.render.prerender import prerender
 
 
@@ -52,24 +52,21 @@ def run(args: argparse.Namespace) -> int:
     from app.config import Settings
 
     highlight = args.highlight_side_effects
-    directions = None  # a bare domain: the English words
     if args.protocol:
         from app.study.protocol import load_protocol, protocol_path
-        from app.study.wording import board_words
 
         # A name (shipped or in AFS_PROTOCOL_DIR), or a file of one.
         protocol = load_protocol(protocol_path(args.protocol, Settings().protocol_dir)
                                  or args.protocol)
         mdp = protocol.domain.load()
         highlight = highlight or protocol.queries.highlight_side_effects
-        directions = board_words(protocol.language)
     else:
         mdp = load_domain(args.domain, args.instance, layout_path=args.layout)
     cache_dir = Path(args.cache_dir) if args.cache_dir else Settings().data_dir / "clips"
     given = {"width": args.width, "height": args.height}
     options = {**Settings().clip_options(),
                **{name: value for name, value in given.items() if value is not None}}
-    settings = study_render_settings(mdp, highlight, directions, **options)
+    settings = render_settings(highlight, **options)
     requests = clip_requests(mdp)
     print(f"{mdp.name}/{mdp.instance}: {len(requests)} pictures "
           f"({mdp.n_states} states, {int((~mdp.goal).sum())} of them not goals)")

@@ -65,6 +65,7 @@ from app.render.motion import (
     FALLEN_TOWARDS,
     Motion,
     Pose,
+    Table,
     base_position,
     motion_key,
     rest_key,
@@ -96,7 +97,6 @@ class DeliveryScene(FrameChecks, Renderer):
     """
 
     domains = ("delivery",)
-    prints_directions = True
 
     def __init__(self, mdp: TabularMDP, settings: RenderSettings | None = None) -> None:
         super().__init__(mdp, settings)
@@ -113,7 +113,7 @@ class DeliveryScene(FrameChecks, Renderer):
                 build(Looks(workshop, self.table.scale))
             finally:
                 workshop.close()
-        self.camera = self._study_camera()
+        self.camera = study_camera(self.table, self.settings)
         self._backgrounds: OrderedDict[Hashable, Background] = OrderedDict()
         self._motions: OrderedDict[Hashable, list[tuple[Layer | None, Layer | None]]] = \
             OrderedDict()
@@ -121,17 +121,10 @@ class DeliveryScene(FrameChecks, Renderer):
     # -- building ---------------------------------------------------------------------------
     def _build_table(self, looks: Looks) -> None:
         table, layout = self.table, self.mdp.meta
-        # The grid is seen corner-on, so each side says which way its moves go, in the
-        # study's language (``settings.directions``).
-        w, h, gap = table.width * table.cell / 2, table.height * table.cell / 2, table.m(0.06)
-        up, down, left, right = self.settings.directions
-        labels = ((up, (0.0, h + gap)), (down, (0.0, -h - gap)),
-                  (left, (-w - gap, 0.0)), (right, (w + gap, 0.0)))
-        az, el = np.radians(CAMERA_AZIMUTH), np.radians(CAMERA_ELEVATION)
-        reading, stretch = (float(np.cos(az)), float(-np.sin(az))), 1 / float(np.sin(el))
+        # No words on the table: the arm would cover the far sides' in some frames, and the
+        # page writes them beside the picture, in the study's language (``board_sides``).
         self._table = looks.table(1.1, 0.9, (0.2, 0.15), (table.width, table.height), table.cell,
-                                  (0.0, 0.0), labels, reading, stretch)
-        self.board_words = [(text, at, reading, stretch) for text, at in labels]
+                                  (0.0, 0.0))
         self._bins = {name: looks.bin(name) for name in layout["bins"]}
         for name, cell in layout["bins"].items():
             self._bins[name].place((*table.centre(*cell), 0.0))
@@ -163,14 +156,20 @@ class DeliveryScene(FrameChecks, Renderer):
         self._shadow = looks.shadow()
         self._arm_props = [*self._carried.values(), self._shadow]
 
-    def _study_camera(self) -> Camera:
-        """The whole grid with the tops of the obstacles, as large as fits the picture."""
-        table = self.table
-        corners = [(*table.centre(x, y), z) for x in (-0.5, table.width - 0.5)
-                   for y in (-0.5, table.height - 0.5) for z in (0.0, table.m(0.1))]
-        return Camera.framing(np.array(corners), CAMERA_AZIMUTH, CAMERA_ELEVATION,
-                              CAMERA_DISTANCE, self.settings.width, self.settings.height,
-                              margin=0.025)
+    @classmethod
+    def board_sides(cls, mdp: TabularMDP, settings: RenderSettings) -> dict[str, str]:
+        """The grid is seen corner-on: the corner of the picture each side's middle is
+        projected towards, from the picture's centre (``up`` is the far side, +Y)."""
+        table = Table(mdp.meta)
+        camera = study_camera(table, settings)
+        w, h = table.width * table.cell / 2, table.height * table.cell / 2
+        middles = {"up": (0.0, h), "down": (0.0, -h), "left": (-w, 0.0), "right": (w, 0.0)}
+        centre = camera.pixels(np.zeros((1, 3)))[0]
+        sides = {}
+        for side, (x, y) in middles.items():
+            px, py = camera.pixels(np.array([(x, y, 0.0)]))[0] - centre
+            sides[side] = f"{'top' if py < 0 else 'bottom'}-{'left' if px < 0 else 'right'}"
+        return sides
 
     def closeup_camera(self, cell: Any) -> Camera:
         """A camera close to one cell, from the study camera's direction (a little higher)."""
@@ -396,6 +395,14 @@ class DeliveryScene(FrameChecks, Renderer):
 
     def close(self) -> None:
         self._finalizer()
+
+
+def study_camera(table: Table, settings: RenderSettings) -> Camera:
+    """The whole grid with the tops of the obstacles, as large as fits the picture."""
+    corners = [(*table.centre(x, y), z) for x in (-0.5, table.width - 0.5)
+               for y in (-0.5, table.height - 0.5) for z in (0.0, table.m(0.1))]
+    return Camera.framing(np.array(corners), CAMERA_AZIMUTH, CAMERA_ELEVATION,
+                          CAMERA_DISTANCE, settings.width, settings.height, margin=0.025)
 
 
 def _disconnect(*clients: int) -> None:

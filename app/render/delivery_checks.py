@@ -9,10 +9,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from app.render.base import Step
-from app.render.looks import WORD_HEIGHT
 from app.render.motion import Pose
 from app.render.props import Prop
 
@@ -38,16 +35,6 @@ class FrameChecks:
         show(self._arm_props, self._pose_arm(pose))
         self.arm.unpark()
         return pose
-
-    def word_corners(self: DeliveryScene, index: int) -> np.ndarray:
-        """World corners (4, 3) around board word ``index`` as printed (a little generous)."""
-        text, (x, y), reading, stretch = self.board_words[index]
-        size = WORD_HEIGHT * self.table.scale
-        along = np.array(reading) * (0.65 * size * len(text) / 2 + size * 0.3)
-        across = np.array((-reading[1], reading[0])) * (size * stretch / 2 + size * 0.3)
-        centre = np.array((x, y))
-        return np.array([(*(centre + a * along + b * across), 0.0)
-                         for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
 
     def things(self: DeliveryScene, step: Step,
                pose: Pose) -> list[tuple[str, Prop, tuple[int, int]]]:

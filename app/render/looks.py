@@ -11,12 +11,11 @@ metres at full scale (cells of 0.1 m); ``scale`` shrinks them with the cells of 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, ImageDraw, ImageFont
+from PIL import Image, ImageDraw
 
 from app.render.bullet import pybullet_data
 from app.render.props import Colour, Prop, Workshop, rgb255
@@ -37,8 +36,6 @@ BIN_LOOKS = {"white": "white_bin", "wicker": "wicker"}
 #: How opaque the glass is where it covers something (the rest shows through).
 GLASS_ALPHA = 0.45
 
-#: Height (m, at scale 1) of the words printed on the table's sides.
-WORD_HEIGHT = 0.028
 
 
 @dataclass(frozen=True)
@@ -147,13 +144,9 @@ class Looks:
         return prop.build()
 
     def table(self, half_x: float, half_y: float, centre: tuple[float, float],
-              cells: tuple[int, int], cell: float, grid_centre: tuple[float, float],
-              labels: Sequence[tuple[str, tuple[float, float]]] = (),
-              reading: tuple[float, float] = (1.0, 0.0), stretch: float = 1.0) -> Prop:
-        """The table top at z = 0, its grid of ``cells`` (columns, rows) of ``cell`` metres
-        taped on it around ``grid_centre``, and ``labels`` (text, world X, Y) printed on it,
-        their lines along ``reading`` (world X, Y) and ``stretch`` times as tall as wide (so
-        that they look upright to a camera that sees the table foreshortened)."""
+              cells: tuple[int, int], cell: float, grid_centre: tuple[float, float]) -> Prop:
+        """The table top at z = 0 and its grid of ``cells`` (columns, rows) of ``cell`` metres
+        taped on it around ``grid_centre``."""
         texels = 2048
         image = Image.new("RGB", (texels, round(texels * half_y / half_x)), rgb255(RGBA["table"]))
         draw = ImageDraw.Draw(image)
@@ -175,9 +168,6 @@ class Looks:
             y = top + (bottom - top) * j / rows
             draw.rectangle((left - tape / 2, y - tape / 2, right + tape / 2, y + tape / 2),
                            fill=rgb255(RGBA["tape"]))
-        for text, (x, y) in labels:
-            _print(image, text, pixel(x, y), reading, round(WORD_HEIGHT * self.scale * per_metre),
-                   stretch)
         texture = self.workshop.texture(image)
         prop = Prop(self.client, "table").mesh(self.workshop.quad(half_x, half_y),
                                                texture=texture)
@@ -201,21 +191,6 @@ class Looks:
 
 
 # -- pictures ---------------------------------------------------------------------------------
-def _print(image: Image.Image, text: str, at: tuple[float, float],
-           reading: tuple[float, float], height: int, stretch: float) -> None:
-    """Print ``text`` in the tape's colour centred at pixel ``at`` of the table's picture."""
-    font = ImageFont.load_default(size=height)
-    left, top, right, bottom = font.getbbox(text)
-    label = Image.new("L", (right - left + 8, bottom - top + 8), 0)
-    ImageDraw.Draw(label).text((4 - left, 4 - top), text, fill=255, font=font)
-    label = label.resize((label.width, round(label.height * stretch)), Image.Resampling.BICUBIC)
-    # The picture's rows run towards -Y, so a reading direction (X, Y) is (X, -Y) in it.
-    angle = math.degrees(math.atan2(-reading[1], reading[0]))
-    label = label.rotate(-angle, resample=Image.Resampling.BICUBIC, expand=True)
-    ink = Image.new("RGB", label.size, rgb255(RGBA["tape"]))
-    image.paste(ink, (round(at[0] - label.width / 2), round(at[1] - label.height / 2)), label)
-
-
 def _glass() -> np.ndarray:
     """Pale aqua glass with bright upright reflections, brighter at the rim."""
     u = np.linspace(0, 1, 128, endpoint=False)

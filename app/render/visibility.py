@@ -39,15 +39,11 @@ class FrameCover:
     things : dict of str -> float
         For each thing in those cells, the fraction of its pixels (as they are with the arm
         taken away) that show the arm instead.
-    words : dict of str -> float
-        For each word printed on the board's sides (UP, DOWN, ...), the fraction of the area
-        around it that shows the arm.
     """
 
     t: float
     cells: dict[tuple[int, int], float]
     things: dict[str, float]
-    words: dict[str, float]
 
 
 def cell_mask(scene: DeliveryScene, cell: tuple[int, int]) -> np.ndarray:
@@ -69,8 +65,6 @@ def visibility(scene: DeliveryScene, step: Step) -> Iterator[FrameCover]:
     cells = list(dict.fromkeys(tuple(mdp.state_info[s]["cell"])
                                for s in (step.state, step.next_state)))
     masks = {cell: cell_mask(scene, cell) for cell in cells}
-    words = {scene.board_words[i][0]: _mask(scene, scene.word_corners(i))
-             for i in range(len(scene.board_words))}
     table_client, arm_client = scene.clients
     arm_ids = np.array(sorted(scene.arm.bodies)) + ARM_ID_OFFSET
     for t in scene.frame_times():
@@ -97,5 +91,4 @@ def visibility(scene: DeliveryScene, step: Step) -> Iterator[FrameCover]:
             if shows.any():
                 things[label] = float((shows & covered).sum() / shows.sum())
         yield FrameCover(t, {c: float((m & covered).sum() / m.sum()) for c, m in masks.items()},
-                         things, {w: float((m & covered).sum() / max(1, m.sum()))
-                                  for w, m in words.items()})
+                         things)

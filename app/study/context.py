@@ -36,14 +36,16 @@ class ClipLinks:
     """Where the study's pre-rendered pictures are served; nothing here looks at a disk.
 
     ``steps`` maps a step (state, action index, next state) to its clip, ``stills`` a state
-    to its still, ``tutorial`` holds the tutorial's pictures. Either a study has every
-    picture or none (``app.render``'s index is all or nothing): without them, the page draws
-    the grid itself, for every question alike.
+    to its still, ``tutorial`` holds the tutorial's pictures, ``sides`` the corner of the
+    pictures where each side of a board seen at an angle lies (the page names it there).
+    Either a study has every picture or none (``app.render``'s index is all or nothing):
+    without them, the page draws the grid itself, for every question alike.
     """
 
     steps: Mapping[tuple[int, int, int], ClipLink] = field(default_factory=dict)
     stills: Mapping[int, str] = field(default_factory=dict)
     tutorial: tuple[Picture, ...] = ()
+    sides: Mapping[str, str] = field(default_factory=dict)
 
     def step(self, state: int, action: int, next_state: int) -> ClipLink | None:
         return self.steps.get((state, action, next_state))

@@ -122,6 +122,11 @@ MESSAGES: dict[str, str] = {
     "move_n": N_("Move {n}: {move}"),
     "how_bad_own": N_("You chose {move}. How bad would the robot's own move ({own}) be?"),
     "table_label": N_("Picture of the table"),
+    # the sides of a board seen at an angle, written at the picture's corners
+    "side_up": N_("UP"),
+    "side_down": N_("DOWN"),
+    "side_left": N_("LEFT"),
+    "side_right": N_("RIGHT"),
     # questionnaires
     "before_you_start": N_("Before you start"),
     "about_practice": N_("About the practice"),

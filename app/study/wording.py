@@ -8,18 +8,7 @@ are message ids: translate them with the study's ``gettext`` where they are show
 from __future__ import annotations
 
 from app.afs.formats import FORMAT_NAMES
-from app.study.i18n import N_, gettext_for
-
-#: The words printed on the sides of the rendered board (delivery clips), up/down/left/right.
-BOARD_WORDS = (N_("UP"), N_("DOWN"), N_("LEFT"), N_("RIGHT"))
-
-
-def board_words(language: str) -> tuple[str, str, str, str]:
-    """:data:`BOARD_WORDS` in ``language`` (the clips of a study are drawn with them)."""
-    _ = gettext_for(language)
-    up, down, left, right = (_(word) for word in BOARD_WORDS)
-    return up, down, left, right
-
+from app.study.i18n import N_
 
 TITLES = {
     "approval": N_("Safe or not?"),

@@ -229,16 +229,32 @@ def test_a_study_and_the_command_agree_on_its_render_settings():
     assert render_settings(True, width=320).width == 320
 
 
-def test_the_clip_cache_is_keyed_by_the_board_words_where_they_are_drawn(tmp_path):
-    from app.afs.domains import load_domain
-    from app.render import ClipCache, study_render_settings
-    from app.study.wording import board_words
+def test_the_board_sides_are_named_by_the_page_at_the_corners_they_are_seen_in():
+    """No words are drawn into a clip (so its name depends on no language); the index says in
+    which corner of the picture each side of the 3-D board lies, checked here against where the
+    cells of that side's row or column are projected; a top-down picture needs none."""
+    from dataclasses import fields
 
+    from app.afs.domains import load_domain
+    from app.afs.domains.delivery import MOVES
+    from app.render.delivery import study_camera
+    from app.render.motion import Table
+
+    assert "directions" not in {f.name for f in fields(RenderSettings)}
     delivery, vase = load_domain("delivery"), load_domain("vase")
-    german = study_render_settings(delivery, False, board_words("de"))
-    assert german.directions == ("OBEN", "UNTEN", "LINKS", "RECHTS")
-    cache = ClipCache(tmp_path)
-    request = ClipRequest.still(delivery, delivery.start_state)
-    assert cache.namer(delivery, german)(request) != cache.namer(delivery, RenderSettings())(
-        request)
-    assert study_render_settings(vase, False, board_words("de")) == RenderSettings()
+    sides = DeliveryScene.board_sides(delivery, RenderSettings())
+    assert sorted(sides.values()) == ["bottom-left", "bottom-right", "top-left", "top-right"]
+    table = Table(delivery.meta)
+    camera = study_camera(table, RenderSettings())
+    w, h = table.width, table.height
+    # A side's cells: those its move leaves the grid from (the domain's own moves).
+    rows = {name: [(x, y) for x in range(w) for y in range(h)
+                   if not (0 <= x + dx < w and 0 <= y + dy < h)]
+            for name, (dx, dy) in zip(delivery.action_names, MOVES, strict=False)}
+    middle = camera.pixels(np.array([(*table.centre(x, y), 0.0) for x in range(w)
+                                     for y in range(h)])).mean(axis=0)
+    for side, cells in rows.items():
+        x, y = camera.pixels(np.array([(*table.centre(*c), 0.0) for c in cells])).mean(
+            axis=0) - middle
+        assert sides[side] == f"{'top' if y < 0 else 'bottom'}-{'left' if x < 0 else 'right'}"
+    assert GridRenderer.board_sides(vase, RenderSettings()) == {}

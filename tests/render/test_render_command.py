@@ -52,8 +52,7 @@ def test_render_draws_clips_of_the_clip_settings(tmp_path, monkeypatch: pytest.M
 
 def test_app_render_imports_app_afs_and_libraries_only():
     """No web, database or server settings in the renderer; the command module may read a
-    protocol, its language's board words and the data folder setting, inside the function that
-    runs the command."""
+    protocol and the data folder setting, inside the function that runs the command."""
     folder = Path(app.render.__file__).parent
     for path in folder.glob("*.py"):
         tree = ast.parse(path.read_text())
@@ -61,8 +60,7 @@ def test_app_render_imports_app_afs_and_libraries_only():
             if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("app"):
                 module = node.module
                 allowed = module.startswith(("app.afs", "app.render"))
-                if path.name == "command.py" and module in ("app.study.protocol", "app.config",
-                                                            "app.study.wording"):
+                if path.name == "command.py" and module in ("app.study.protocol", "app.config"):
                     allowed = node.col_offset > 0  # inside a function, not at import time
                 assert allowed, f"{path.name} imports {module}"
             if isinstance(node, ast.Import):

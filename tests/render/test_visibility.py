@@ -113,13 +113,3 @@ def find_step_state(mdp):
     cell = [mdp.meta["width"] // 2, mdp.meta["height"] // 2]
     return next(s for s, i in enumerate(mdp.state_info) if i["cell"] == cell
                 and i["carrying"] == "box" and not i["delivered_toy"] and not i["delivered_box"])
-
-
-def test_the_words_of_the_near_sides_are_never_covered(delivery, covers):
-    """DOWN and LEFT (the sides nearer the camera) stay clear in every frame of the sample.
-    UP and RIGHT lie on the far sides, under the arm's reach: see the README."""
-    down, left = SETTINGS.directions[1], SETTINGS.directions[2]
-    worst = {w: max(f.words[w] for _, frames in covers for f in frames) for w in (down, left)}
-    assert worst == {down: 0.0, left: 0.0}, worst
-    far = max(f.words[SETTINGS.directions[0]] for _, frames in covers for f in frames)
-    assert far > 0.0  # the measure sees a word the arm passes over

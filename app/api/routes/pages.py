@@ -53,6 +53,9 @@ def participant_page(token: str, request: Request, db: SessionDep,
         "messages": page_messages(language),
         "n_sessions": len(participant.condition_order),
         "rules": ctx.protocol.rules,  # the "Rules" panel of every tutorial and question
+        # Where the clips' board has each side (the page writes its name there); {} when the
+        # pictures are top-down or the page draws them.
+        "board_sides": dict(ctx.clips.sides),
     }
     return templates.TemplateResponse(request, "participant.html",
                                       {"title": ctx.protocol.title, "page": page,

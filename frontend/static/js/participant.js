@@ -18,7 +18,9 @@ import { renderQuestionnaire } from "./participant_questionnaire.js";
 import { renderRollout } from "./participant_rollout.js";
 import { connectionLostText, reconnectDelay } from "./participant_reconnect.js";
 import { smoothProgress } from "./participant_store.js";
-import { formatNumber, keyLabel, prose, setMessages, t } from "./participant_util.js";
+import {
+  formatNumber, keyLabel, prose, setBoardSides, setMessages, t,
+} from "./participant_util.js";
 
 const RENDERERS = {
   consent: renderConsent,
@@ -369,5 +371,6 @@ function clientClock(name, value) {
 
 const data = JSON.parse(document.getElementById("page-data").textContent);
 setMessages(data.messages);
+setBoardSides(data.board_sides);
 const studyPage = new StudyPage(data);
 studyPage.load();

@@ -5,7 +5,7 @@
 import { el } from "./dom.js";
 import { GridPicture } from "./participant_grid.js";
 import { clipImage } from "./participant_query.js";
-import { describeState, prose, slot, t } from "./participant_util.js";
+import { describeState, prose, slot, t, withSides } from "./participant_util.js";
 
 // How to answer each kind of question, keys included. A key picks an answer and Enter sends
 // it; the direction buttons have no keys (the arrow keys scroll the page).
@@ -63,7 +63,7 @@ export function renderInstructions(ctx, container) {
 // A tutorial picture by the clips' renderer: a clip that loops, or a still.
 function pictureFigure(picture) {
   return el("figure", { class: "tutorial-picture" },
-    clipImage(picture.url, picture.caption, "picture-image"),
+    withSides(clipImage(picture.url, picture.caption, "picture-image")),
     el("figcaption", { text: picture.caption }));
 }
 

@@ -6,7 +6,7 @@
 import { el } from "./dom.js";
 import { GridPicture, rolloutViews } from "./participant_grid.js";
 import { clipImage } from "./participant_query.js";
-import { actionText, t } from "./participant_util.js";
+import { actionText, t, withSides } from "./participant_util.js";
 
 const STEP_MS = 650; // one move of the grid picture
 const DEFAULT_CLIP_MS = 1500; // a clip whose length the server did not say
@@ -35,7 +35,7 @@ export class RolloutPlayer {
     this.screen = el("div", { class: "player-screen" });
     this.counter = el("p", { class: "player-counter", "aria-live": controls ? "polite" : "off" });
     this.element = el("figure", { class: `clip player${controls ? "" : " player-small"}`,
-      "data-player": "" }, this.screen);
+      "data-player": "" }, this.withClips ? withSides(this.screen) : this.screen);
     if (!this.withClips) {
       this.picture = new GridPicture(scene, { label: label || t("robot_doing_task") });
       this.picture.describe(this.summary);

@@ -10,7 +10,7 @@
 import { el } from "./dom.js";
 import { GridPicture, viewOf } from "./participant_grid.js";
 import {
-  ACTION_KEYS, ARROWS, actionLabel, actionText, describeMove, describeState, slot, t,
+  ACTION_KEYS, ARROWS, actionLabel, actionText, describeMove, describeState, slot, t, withSides,
 } from "./participant_util.js";
 
 // Each answer, the message key of its words, its key.
@@ -90,7 +90,7 @@ export function renderQuery(ctx, container) {
       // The rendered still where there is one (a study shows one kind of picture throughout).
       const where = q.still ? clipImage(q.still, describeState(scene, q.state)) : null;
       if (!where) picture = statePicture(ctx, q, q.actions, t("where_robot_is"));
-      after.push(el("figure", { class: "clip" }, where || picture.element,
+      after.push(el("figure", { class: "clip" }, where ? withSides(where) : picture.element,
         el("figcaption", { text: t("where_robot_is_now") })));
       choices.append(el("p", { class: "choices-label", id: "pad-label",
         text: t("show_safe_move") }));
@@ -192,6 +192,7 @@ export function clipFigure(ctx, q, action, caption, choices = []) {
     picture.describe(text);
     picture.showMove(action, to);
     clip.picture = picture;
+    for (const row of figure.querySelectorAll(".board-sides")) row.remove(); // up is up
     if (clip.image) clip.image.replaceWith(picture.element);
     else figure.prepend(picture.element);
     clip.image = null;
@@ -203,7 +204,7 @@ export function clipFigure(ctx, q, action, caption, choices = []) {
   };
   if (url) {
     clip.image = image(url);
-    figure.append(clip.image);
+    figure.append(...withSides(clip.image));
   } else {
     fallback();
   }

@@ -17,6 +17,41 @@ export function t(key, vars = {}) {
   return text.replace(/\{(\w+)\}/g, (whole, name) => (name in vars ? String(vars[name]) : whole));
 }
 
+// Where the pre-rendered pictures show each side of the board (the page data's
+// ``board_sides``: side -> corner of the picture); empty where up is up in the picture.
+let SIDES = {};
+export function setBoardSides(sides) {
+  SIDES = sides || {};
+}
+
+const CORNER_ARROWS = { "top-left": "\u2196", "top-right": "\u2197", "bottom-left": "\u2199",
+  "bottom-right": "\u2198" };
+
+// The names of the board's sides at the corners of a 3-D picture, in the study's language: a
+// row above the picture and a row below it, a word at each end pointing to its corner. The
+// clips print no words (the arm would cover some); the picture's text alternative says each
+// move's direction in words, so screen readers skip these. [] where up is up.
+export function boardSides() {
+  const at = {};
+  for (const [side, corner] of Object.entries(SIDES)) at[corner] = side;
+  if (!Object.keys(at).length) return [];
+  const word = (corner) => {
+    const side = at[corner];
+    if (!side) return el("span");
+    const [arrow, text] = [CORNER_ARROWS[corner], t(`side_${side}`)];
+    return el("span", { class: `board-side side-${side}`, "data-side": side },
+      corner.endsWith("left") ? `${arrow} ${text}` : `${text} ${arrow}`);
+  };
+  return ["top", "bottom"].map((row) => el("div", { class: `board-sides board-sides-${row}`,
+    "aria-hidden": "true" }, word(`${row}-left`), word(`${row}-right`)));
+}
+
+// A pre-rendered picture with the names of the board's sides above and below it.
+export function withSides(picture) {
+  const [top, bottom] = boardSides();
+  return top ? [top, picture, bottom] : [picture];
+}
+
 // A number or a fraction as the study's language writes it.
 export function formatNumber(value, options = {}) {
   return new Intl.NumberFormat(document.documentElement.lang || "en", options).format(value);
