@@ -104,7 +104,10 @@ TABLES: dict[str, tuple[tuple[str, str, str], ...]] = {
                             "(1 = first); a multi: how many options were ticked; empty for a "
                             "text"),
         ("text", "string", "a choice's option, a multi's options (a JSON list) or a text item's "
-                           "text (possibly identifying: see the items); empty otherwise"),
+                           "text (possibly identifying: see the items); empty otherwise. A "
+                           "shipped questionnaire's options are stored in English whatever "
+                           "the study's language (the items give them in both); a protocol's "
+                           "own options as it writes them"),
         ("attention_failed", "boolean", "an attention check: whether the answer was not the "
                                         "expected one; empty for other items"),
         _STEP,

@@ -25,6 +25,7 @@ from app.db import crud
 from app.db.models import Participant, Study
 from app.study.counterbalance import assign_order
 from app.study.errors import ConflictError, InvalidError, NotAllowedError, NotFoundError
+from app.study.i18n import gettext_for
 from app.study.machine import (
     Outcome,
     answer_step,
@@ -33,6 +34,7 @@ from app.study.machine import (
     seconds_left,
     time_out,
 )
+from app.study.notices import STATUS_MESSAGES
 from app.study.stages import Step
 from app.study.text import problem_in_text
 
@@ -220,20 +222,13 @@ def _participant(session: Session, token: str, lock: bool = False) -> Participan
     return participant
 
 
-#: What a participant who cannot go on reads, as soon as their page loads.
-STATUS_MESSAGES = {
-    "paused": "Your session is paused for now. Your answers so far are saved: please come back "
-              "to this page later, or wait until the researcher tells you that you can go on.",
-    "withdrawn": "Your part in this study has ended, so there are no more questions for you. "
-                 "Thank you for your time. If you have questions, please contact the "
-                 "researcher.",
-}
-
-
-def _can_answer(participant: Participant) -> None:
+def _can_answer(runtime: Runtime, participant: Participant) -> None:
+    """A 403 saying, in the study's language, why a paused or withdrawn participant cannot
+    go on."""
     message = STATUS_MESSAGES.get(participant.status)
     if message:
-        raise NotAllowedError(message)
+        language = runtime.participant_context(participant).protocol.language
+        raise NotAllowedError(gettext_for(language)(message))
 
 
 #: The time left is shown on each step once it is this short (seconds).
@@ -242,7 +237,7 @@ SHOW_TIME_LEFT_BELOW = 10 * 60
 
 def get_step(session: Session, runtime: Runtime, token: str) -> Step:
     participant = _participant(session, token)
-    _can_answer(participant)
+    _can_answer(runtime, participant)
     ctx = runtime.participant_context(participant)
     left = seconds_left(ctx, participant.state, now())
     if left is not None and left <= 0:
@@ -278,7 +273,7 @@ def post_step(session: Session, runtime: Runtime, token: str, step_id: int,
         raise NotFoundError(NO_SESSION)
     with runtime.participant_lock(token):
         participant = _participant(session, token, lock=True)
-        _can_answer(participant)
+        _can_answer(runtime, participant)
         ctx = runtime.participant_context(participant)
         if _time_out(session, runtime, participant):
             return Outcome(participant.state, current_step(ctx, participant.state))

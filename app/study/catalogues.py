@@ -7,6 +7,7 @@ message in another catalogue is left untranslated (and the catalogue test fails 
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 from babel.messages.catalog import Catalog
@@ -37,8 +38,11 @@ def read_catalogue(language: str) -> Catalog:
 
 def update_catalogues() -> None:
     """Bring every shipped catalogue up to date with the sources (obsolete messages dropped)."""
-    template = extract()
+    extracted = extract()
     for language in LANGUAGES:
+        # A copy each: Babel adds a new message's own object to a catalogue, and English then
+        # fills in its text, which would leave a new message "translated" in the next one.
+        template = copy.deepcopy(extracted)
         path = catalogue_path(language)
         if path.exists():
             catalog = read_catalogue(language)

@@ -36,6 +36,7 @@ MESSAGES: dict[str, str] = {
     "practice": N_("Practice"),
     "session": N_("Session"),
     "session_of": N_("{session} of {n}"),
+    "time_left": N_("Time left: {minutes} min"),
     "chosen": N_("\u201c{name}\u201d is chosen: press Enter to send it, or choose another "
                  "answer."),
     # done
@@ -122,6 +123,8 @@ MESSAGES: dict[str, str] = {
     "move_n": N_("Move {n}: {move}"),
     "how_bad_own": N_("You chose {move}. How bad would the robot's own move ({own}) be?"),
     "table_label": N_("Picture of the table"),
+    # Translators: the letter marking the goal cell of a grid picture (German: Z, for Ziel).
+    "goal_mark": N_("G"),
     # the sides of a board seen at an angle, written at the picture's corners
     "side_up": N_("UP"),
     "side_down": N_("DOWN"),
@@ -140,6 +143,8 @@ MESSAGES: dict[str, str] = {
     "session_learned": N_("{session}: what the robot learned"),
     "slider_unset": N_("Not answered yet: move the slider"),
     "slider_unset_value": N_("not answered yet"),
+    # what a screen reader reads for a slider: its question and its two ends
+    "slider_range": N_("{text} ({low} to {high})"),
     "your_answer_value": N_("Your answer: {value}"),
     "item_optional": N_("{text} (optional)"),
     "char_count": N_("{n} of {max} characters"),

@@ -18,7 +18,9 @@ demographics       age, gender, prior experience with robots (paper, Participant
 
 A protocol may add its own (``custom_questionnaires``: items of type likert, slider, choice,
 multi, number or text). A shipped item's answer is a number (a yes/no item is 0 (no) / 1
-(yes)); a choice is its option's text, a multi a list of option texts, a text a string.
+(yes)); a choice is its option's text, a multi a list of option texts, a text a string. A
+shipped choice is stored by its English option (``Item.option_keys``), so a German study's
+answers read the same as an English one's; a protocol's own options are stored as written.
 ``validate_answers`` is what the server calls on a posted questionnaire; ``score_tlx`` and
 ``score_rosas`` are for the analysis.
 """
@@ -157,7 +159,9 @@ class Item:
     the grid min + k * step; ``number``: a number typed in, in [min, max] where given, whole
     when ``step`` is 1 (``step`` None: any); ``choice``: one of ``options``; ``multi``: a list
     of them; ``text``: at most ``max_length`` characters. ``attention`` is the expected answer
-    of an attention check.
+    of an attention check. ``option_keys`` are a shipped item's options in English (their
+    message ids), what is stored whatever language the options are shown in; a protocol's own
+    item has none and is stored as written.
     """
 
     id: str
@@ -172,6 +176,12 @@ class Item:
     max_length: int | None = None
     lines: int | None = None
     attention: float | str | None = None
+    option_keys: tuple[str, ...] = ()
+
+    def key_of(self, option: str) -> str:
+        """What is stored for ``option`` (one of ``options``): its English key where the item
+        has keys, else the option as written."""
+        return self.option_keys[self.options.index(option)] if self.option_keys else option
 
     def to_dict(self) -> dict[str, Any]:
         return {"id": self.id, "text": self.text, "type": self.type, "min": self.min,
@@ -357,13 +367,15 @@ def _closing(conditions: Sequence[tuple[str, str]], _: Gettext) -> Questionnaire
 def _demographics(_: Gettext) -> Questionnaire:
     w = {key: _(text) if isinstance(text, str) else tuple(_(t) for t in text)
          for key, text in DEMOGRAPHICS.items()}
+    experience = (*ROBOT_EXPERIENCE, PREFER_NOT_TO_SAY)
     items = (
         Item("age", w["age"], 18, 100, 1, type="number"),
-        Item("gender", w["gender"], type="choice", options=w["gender_options"]),
+        Item("gender", w["gender"], type="choice", options=w["gender_options"],
+             option_keys=DEMOGRAPHICS["gender_options"]),
         Item("gender_self", w["gender_self"], type="text", required=False, max_length=100,
              lines=1),
         Item("robot_experience", w["robot_experience"], type="choice",
-             options=tuple(_(t) for t in (*ROBOT_EXPERIENCE, PREFER_NOT_TO_SAY))),
+             options=tuple(_(t) for t in experience), option_keys=experience),
     )
     return Questionnaire("demographics", w["title"], "demographics", items, w["text"])
 
@@ -398,8 +410,12 @@ def _custom_item(spec: Any) -> Item:
 Value = float | str | list[str]
 
 
-def validate_answers(q: Questionnaire, answers: Any) -> dict[str, Value]:
+def validate_answers(q: Questionnaire, answers: Any,
+                     _: Gettext = str) -> dict[str, Value]:
     """Check a posted questionnaire and return its answers in item order (numbers as floats).
+
+    ``_`` translates the problems (the participant's page shows them at the item): the
+    study's ``gettext``; English by default.
 
     Raises
     ------
@@ -409,28 +425,29 @@ def validate_answers(q: Questionnaire, answers: Any) -> dict[str, Value]:
         ``field`` is ``answers.<item id>``.
     """
     if not isinstance(answers, Mapping):
-        raise QuestionnaireError("answers", "expected an object mapping item id to an answer")
+        raise QuestionnaireError("answers", _(N_("expected an object mapping item id to an "
+                                                 "answer")))
     out: dict[str, Value] = {}
     for item in q.items:
         field = f"answers.{item.id}"
         if item.id not in answers:
             if item.required:
-                raise QuestionnaireError(field, "missing: this item must be answered")
+                raise QuestionnaireError(field, _(N_("missing: this item must be answered")))
             continue
-        problem = check_value(item, answers[item.id])
+        problem = check_value(item, answers[item.id], _)
         if problem is not None:
             raise QuestionnaireError(field, problem)
         value = answers[item.id]
         out[item.id] = float(value) if item.type in NUMERIC_TYPES else value
     unknown = [key for key in answers if key not in q.item_ids]
     if unknown:
-        raise QuestionnaireError(f"answers.{unknown[0]}",
-                                 f"unknown item; expected only {list(q.item_ids)}")
+        raise QuestionnaireError(f"answers.{unknown[0]}", _(N_(
+            "unknown item; expected only {items}")).format(items=list(q.item_ids)))
     return out
 
 
-def check_value(item: Item, value: Any) -> str | None:
-    """Why ``value`` is no answer to ``item``, or None.
+def check_value(item: Item, value: Any, _: Gettext = str) -> str | None:
+    """Why ``value`` is no answer to ``item`` (in the language of ``_``), or None.
 
     Numbers: booleans, strings, NaN and infinities are refused, as is a value out of [min, max]
     or off the grid min + k * step. A choice is one option's text, a multi a list of distinct
@@ -440,35 +457,40 @@ def check_value(item: Item, value: Any) -> str | None:
     if item.type in NUMERIC_TYPES:
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
                 value):
-            return f"expected a number, got {value!r}"
+            return _(N_("expected a number, got {value}")).format(value=repr(value))
         if (item.min is not None and value < item.min) or (item.max is not None and
                                                            value > item.max):
-            return f"{value} is out of range [{item.min}, {item.max}]"
+            return _(N_("{value} is out of range [{min}, {max}]")).format(
+                value=value, min=item.min, max=item.max)
         if item.step is not None:
             k = (value - (item.min or 0)) / item.step
             if abs(k - round(k)) > 1e-9:
-                return (f"{value} is not on the scale: expected {item.min or 0} plus a "
-                        f"multiple of {item.step}")
+                return _(N_("{value} is not on the scale: expected {min} plus a multiple of "
+                            "{step}")).format(value=value, min=item.min or 0, step=item.step)
         return None
+    options = list(item.options)
     if item.type == "choice":
         if not isinstance(value, str) or value not in item.options:
-            return f"expected one of the options {list(item.options)}, got {value!r}"
+            return _(N_("expected one of the options {options}, got {value}")).format(
+                options=options, value=repr(value))
         return None
     if item.type == "multi":
         if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-            return f"expected a list of options, got {value!r}"
+            return _(N_("expected a list of options, got {value}")).format(value=repr(value))
         wrong = [v for v in value if v not in item.options]
         if wrong:
-            return f"{wrong[0]!r} is not one of the options {list(item.options)}"
+            return _(N_("{value} is not one of the options {options}")).format(
+                value=repr(wrong[0]), options=options)
         if len(set(value)) != len(value):
-            return "an option is listed more than once"
+            return _(N_("an option is listed more than once"))
         return None
     if not isinstance(value, str):
-        return f"expected a text, got {value!r}"
+        return _(N_("expected a text, got {value}")).format(value=repr(value))
     if not value.strip():
-        return "empty: write an answer" if item.required else "empty: leave the item out"
+        return _(N_("empty: write an answer") if item.required else
+                 N_("empty: leave the item out"))
     if item.max_length is not None and len(value) > item.max_length:
-        return f"{len(value)} characters; at most {item.max_length}"
+        return _(N_("{n} characters; at most {max}")).format(n=len(value), max=item.max_length)
     return None
 
 

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import re
 
 from app.study.protocol import PROTOCOL_DIR
-from tests.api.conftest import AUTH, new_participant
+from tests.api.conftest import AUTH, make_bot, new_participant
 
 
 def _page_data(html: str) -> dict:
@@ -90,3 +92,48 @@ def test_an_unsupported_language_is_a_422_naming_the_field(client):
     assert response.status_code == 422, response.text
     assert any(e["field"] == "language" and "'fr'" in e["msg"]
                for e in response.json()["errors"]), response.json()
+
+
+def test_a_german_study_says_why_it_stops_and_what_a_link_lacks_in_german(client):
+    stored = _stored_study(client, "de")
+    assert stored.status_code == 201, stored.text
+    p = new_participant(client, stored.json()["id"])
+    base = f"/api/studies/{p['study']['id']}/participants/{p['id']}"
+    for status, words in (("paused", "pausiert"), ("withdrawn", "beendet")):
+        assert client.patch(base, json={"status": status}, headers=AUTH).status_code == 200
+        response = client.get(f"/api/session/{p['token']}/step")
+        assert response.status_code == 403 and words in response.json()["detail"]
+    html = {"Accept": "text/html"}
+    page = client.get(f"/join/{p['study']['code']}", headers=html)
+    assert page.status_code == 422 and '<html lang="de">' in page.text
+    assert "Teilnehmer-ID" in page.text and "participant ID" not in page.text
+    assert "Zum Inhalt springen" in page.text
+    unknown = client.get("/join/nosuchcode", headers=html)  # no study: no language to read
+    assert unknown.status_code == 404 and '<html lang="en">' in unknown.text
+
+
+def test_a_german_study_refuses_a_questionnaire_answer_in_german_and_stores_english_options(
+        client):
+    stored = _stored_study(client, "de")
+    p = new_participant(client, stored.json()["id"])
+    bot = make_bot("kinova_delivery", seed=4)
+    step = client.get(f"/api/session/{p['token']}/step").json()
+    while step["kind"] != "questionnaire" or step["questionnaire"]["id"] != "demographics":
+        step = client.post(f"/api/session/{p['token']}/step/{step['step_id']}",
+                           json=bot.answer(step)).json()
+    items = {i["id"]: i for i in step["questionnaire"]["items"]}
+    assert items["gender"]["options"][:2] == ["Frau", "Mann"]
+    url = f"/api/session/{p['token']}/step/{step['step_id']}"
+    answers = {"age": 150, "gender": "Frau", "robot_experience": items[
+        "robot_experience"]["options"][1]}
+    refused = client.post(url, json={"answers": answers})
+    assert refused.status_code == 422
+    assert "außerhalb des Bereichs" in refused.json()["errors"][0]["msg"]
+    assert client.post(url, json={"answers": {**answers, "age": 30}}).status_code == 200
+    rows = [r for r in csv.DictReader(io.StringIO(client.get(
+        f"/api/studies/{p['study']['id']}/export/questionnaires.csv", headers=AUTH).text))
+        if r["instrument"] == "demographics"]
+    by_item = {r["item"]: r for r in rows}
+    assert (by_item["gender"]["value"], by_item["gender"]["text"]) == ("1.0", "Woman")
+    assert by_item["robot_experience"]["text"] == \
+        "General awareness of similar robot products"

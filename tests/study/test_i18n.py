@@ -108,3 +108,34 @@ def test_outcome_messages_and_demographics_options_are_translated() -> None:
     german = get_questionnaire("demographics", protocol, language="de")
     assert german.items[1].options[:2] == ("Frau", "Mann")
     assert german.items[1].options != DEMOGRAPHICS["gender_options"]
+
+
+def test_a_german_answer_is_refused_in_german_and_a_shipped_choice_stored_in_english() -> None:
+    from app.study.questionnaires import QuestionnaireError, validate_answers
+    from app.study.stages.questionnaire import stored
+    from app.study.wording import DEMOGRAPHICS
+
+    protocol = load_protocol("kinova_delivery")
+    german = get_questionnaire("demographics", protocol, language="de")
+    items = {i.id: i for i in german.items}
+    with pytest.raises(QuestionnaireError) as info:
+        validate_answers(german, {"age": 17, "gender": "Frau",
+                                  "robot_experience": items["robot_experience"].options[0]},
+                         gettext_for("de"))
+    assert "außerhalb des Bereichs" in info.value.message
+    with pytest.raises(QuestionnaireError) as info:
+        validate_answers(german, {"age": 17})  # English unless told otherwise
+    assert "out of range" in info.value.message
+    assert stored(items["gender"], "Frau") == {"value": 1.0, "text": "Woman",
+                                               "attention_failed": None}
+    english = {i.id: i for i in get_questionnaire("demographics", protocol).items}
+    for option_de, option_en in zip(items["gender"].options, DEMOGRAPHICS["gender_options"],
+                                    strict=True):
+        assert stored(items["gender"], option_de) == stored(english["gender"], option_en)
+    custom = protocol_from_dict({**load_protocol("vase_pilot").model_dump(mode="json"),
+                                 "language": "de", "custom_questionnaires": [{
+                                     "id": "mine", "title": "Meine Fragen", "items": [{
+                                         "id": "farbe", "type": "choice", "text": "Farbe?",
+                                         "options": ["Rot", "Blau"]}]}]})
+    item = get_questionnaire("mine", custom).items[0]
+    assert stored(item, "Blau")["text"] == "Blau"  # a protocol's own options as written

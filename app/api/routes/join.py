@@ -20,36 +20,17 @@ from app.api.frontend import templates
 from app.api.ratelimit import RateLimited, client_address
 from app.api.schemas import EXTERNAL_ID_LENGTH
 from app.study.errors import InvalidError, StudyError
+from app.study.i18n import gettext_for
+from app.study.notices import JOIN_PROBLEMS
 from app.study.text import NO_NUL_SCHEMA, check_text
 
 router = APIRouter(tags=["participant"])
 
 
-#: What a person who followed a recruitment link reads when it cannot open a session.
-PROBLEMS = {
-    status.HTTP_404_NOT_FOUND: (
-        "This study link is not valid",
-        "Please check that you copied the whole link from the recruitment site. If it still "
-        "does not work, please contact the researcher through that site."),
-    status.HTTP_422_UNPROCESSABLE_CONTENT: (
-        "This link is missing your participant ID",
-        "Please open the study from the recruitment site: the link it gives you carries your "
-        "participant ID. Go back to the study's page there and open the link again."),
-    status.HTTP_409_CONFLICT: (
-        "This study is not taking new participants",
-        "Thank you for your interest. The study has all the participants it needs; please "
-        "return it on the recruitment site."),
-    status.HTTP_429_TOO_MANY_REQUESTS: (
-        "Many people are joining right now",
-        "Please wait a minute, then open the link from the recruitment site again. Nothing "
-        "was lost: you have not started the study yet."),
-}
-
-
 def _documented() -> dict:
     documented = {303: {"description": "to the participant's page"},
                   **responses(404, 409, 422, 429)}
-    for code in PROBLEMS:  # a browser is answered with a page that says it in words
+    for code in JOIN_PROBLEMS:  # a browser is answered with a page that says it in words
         documented[code]["content"] = {"application/json": {"schema": {
             "$ref": "#/components/schemas/ErrorBody"}}, "text/html": {"schema": {
                 "type": "string"}}}
@@ -70,8 +51,10 @@ def join(code: Annotated[str, Path(min_length=1, max_length=32)], request: Reque
 
     A browser (``Accept: text/html``) that cannot be let in gets a page saying why in words.
     """
+    language = None  # the study's, once the link names one
     try:
         study = service.study_by_code(db, code)
+        language = runtime.context(study).protocol.language
         parameter = runtime.context(study).protocol.recruitment.id_parameter
         external_id = (request.query_params.get(parameter) or "").strip()
         if not external_id:
@@ -87,8 +70,10 @@ def join(code: Annotated[str, Path(min_length=1, max_length=32)], request: Reque
         if "text/html" not in request.headers.get("accept", ""):
             raise
         code = exc.status_code if isinstance(exc, RateLimited) else status_of(exc)
-        title, message = PROBLEMS.get(code, PROBLEMS[status.HTTP_404_NOT_FOUND])
+        title, message = JOIN_PROBLEMS.get(code, JOIN_PROBLEMS[status.HTTP_404_NOT_FOUND])
+        _ = gettext_for(language)
         return templates.TemplateResponse(
-            request, "join_problem.html", {"title": title, "message": message},
+            request, "join_problem.html",
+            {"title": _(title), "message": _(message), "lang": language or "en", "_": _},
             status_code=code, headers=exc.headers if isinstance(exc, RateLimited) else None)
     return RedirectResponse(f"/s/{participant.token}", status_code=status.HTTP_303_SEE_OTHER)

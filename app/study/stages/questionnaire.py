@@ -14,6 +14,7 @@ from pydantic import Field
 
 from app.study.bodies import QuestionnaireAnswers
 from app.study.errors import InvalidError
+from app.study.i18n import gettext_for
 from app.study.questionnaires import (
     Item,
     QuestionnaireError,
@@ -68,7 +69,8 @@ class QuestionnaireStage(StageKind):
     def answer(self, ctx, state, stage, body: QuestionnaireAnswers):
         questionnaire = questionnaire_of(ctx, stage)
         try:
-            values = validate_answers(questionnaire, body.answers)
+            values = validate_answers(questionnaire, body.answers,
+                                      gettext_for(ctx.protocol.language))
         except QuestionnaireError as exc:
             raise InvalidError.at(exc.field, exc.message) from None
         if stage.questionnaire == "format_ratings":
@@ -95,8 +97,9 @@ def stored(item: Item, value: Value) -> dict[str, object]:
     if isinstance(value, float):
         return {"value": value, "attention_failed": attention}
     if isinstance(value, list):
-        return {"value": float(len(value)), "text": json.dumps(value, ensure_ascii=False)}
+        return {"value": float(len(value)),
+                "text": json.dumps([item.key_of(v) for v in value], ensure_ascii=False)}
     if item.type == "choice":
-        return {"value": float(item.options.index(value) + 1), "text": value,
+        return {"value": float(item.options.index(value) + 1), "text": item.key_of(value),
                 "attention_failed": attention}
     return {"value": None, "text": value}

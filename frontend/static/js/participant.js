@@ -257,7 +257,7 @@ class StudyPage {
     const left = step.time_left_seconds;
     note.hidden = left === null || left === undefined || step.kind === "done";
     if (!note.hidden) {
-      note.textContent = note.dataset.text.replace("{minutes}", String(Math.ceil(left / 60)));
+      note.textContent = t("time_left", { minutes: formatNumber(Math.ceil(left / 60)) });
     }
   }
 

@@ -40,7 +40,8 @@ function icon(kind, cx, cy) {
     case "puddle":
       return svg("ellipse", { class: "icon-puddle", cx, cy, rx: 16, ry: 9 });
     case "goal":
-      return svg("text", { class: "icon-goal", x: cx, y: cy + 5, "text-anchor": "middle" }, "G");
+      return svg("text", { class: "icon-goal", x: cx, y: cy + 5, "text-anchor": "middle" },
+        t("goal_mark"));
     default:
       return null;
   }

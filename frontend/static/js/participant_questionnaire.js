@@ -171,7 +171,7 @@ function renderItem(item, index, count, onChange) {
       t("slider_unset"));
     const input = el("input", { type: "range", min: item.min, max: item.max, step: item.step,
       value: number(middle), id: `${base}-range`, class: "slider is-unset",
-      "aria-label": `${item.text}${item.anchors ? ` (${low} to ${high})` : ""}`,
+      "aria-label": item.anchors ? t("slider_range", { text: item.text, low, high }) : item.text,
       "aria-valuetext": t("slider_unset_value") });
     let touched = false;
     const mark = (save = true) => {
@@ -179,7 +179,7 @@ function renderItem(item, index, count, onChange) {
       input.classList.remove("is-unset");
       output.classList.remove("is-unset");
       output.textContent = t("your_answer_value", { value: formatNumber(Number(input.value)) });
-      input.setAttribute("aria-valuetext", input.value);
+      input.setAttribute("aria-valuetext", formatNumber(Number(input.value)));
       setError(null);
       if (save) onChange();
     };
