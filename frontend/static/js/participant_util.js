@@ -46,10 +46,19 @@ export function boardSides() {
     "aria-hidden": "true" }, word(`${row}-left`), word(`${row}-right`)));
 }
 
-// A pre-rendered picture with the names of the board's sides above and below it.
+// A pre-rendered picture with the names of the board's sides above and below it, as wide as
+// the picture is drawn (an image is never drawn wider than it is).
 export function withSides(picture) {
   const [top, bottom] = boardSides();
-  return top ? [top, picture, bottom] : [picture];
+  if (!top) return [picture];
+  if (picture.tagName === "IMG") {
+    const fit = () => {
+      for (const row of [top, bottom]) row.style.maxWidth = `${picture.naturalWidth}px`;
+    };
+    if (picture.complete && picture.naturalWidth) fit();
+    else picture.addEventListener("load", fit);
+  }
+  return [top, picture, bottom];
 }
 
 // A number or a fraction as the study's language writes it.
