@@ -58,6 +58,24 @@ VISIBLE_TEXT = """() => {
 
 #: The board's sides as the German page names them beside a 3-D clip.
 GERMAN_SIDES = {"up": "OBEN", "down": "UNTEN", "left": "LINKS", "right": "RECHTS"}
+#: ``kinova_delivery``'s own texts in German (the page shows them as written).
+KINOVA_GERMAN = {
+    "id": "kinova_de", "language": "de",
+    "title": "Einem Roboterarm beibringen, Gegenstände sicher zu liefern",
+    "consent": "Sie sind eingeladen, an einer Studie darüber teilzunehmen, wie Roboter von "
+               "Menschen lernen.\n\nIhre Antworten werden unter einem zufälligen Code "
+               "gespeichert.",
+    "rules": "Ein Zug wird danach beurteilt, was der Roboter trägt und was im Feld steht, in "
+             "das er fährt:\n\n- das Stofftier gegen etwas Zerbrechliches: leichte "
+             "Nebenwirkung;\n- die Kiste gegen etwas Zerbrechliches: schwere Nebenwirkung;\n"
+             "- die Kiste gegen etwas Festes: leichte Nebenwirkung;\n- sonst: keine "
+             "Nebenwirkung.",
+    "instructions": [
+        {"id": "aufgabe", "title": "Die Aufgabe des Roboters",
+         "text": "Ein Roboterarm arbeitet auf einem Tisch mit einem Raster aus Feldern."},
+        {"id": "nebenwirkungen", "title": "Nebenwirkungen", "pictures": True,
+         "text": "Manche Züge haben unerwünschte Nebenwirkungen."}],
+}
 #: Where each side's name is, above and below the picture, and where the picture is.
 SIDE_BOXES = """(figure) => {
   const box = (e) => { const r = e.getBoundingClientRect();
@@ -210,7 +228,7 @@ def test_the_3d_clips_have_their_sides_named_in_german_beside_them(
     practice of the first format has been answered and its feedback shown."""
     server = kinova_clip_server
     data = yaml.safe_load((PROTOCOL_DIR / "kinova_delivery.yaml").read_text())
-    data.update({"id": "kinova_de", "language": "de"})
+    data.update(KINOVA_GERMAN)
     path = server.data_dir / "protocols" / "kinova_de.yaml"
     path.write_text(yaml.safe_dump(data, allow_unicode=True))
     participant = server.new_participant("kinova_de")
