@@ -461,12 +461,13 @@ def check_value(item: Item, value: Any, _: Gettext = str) -> str | None:
         if (item.min is not None and value < item.min) or (item.max is not None and
                                                            value > item.max):
             return _(N_("{value} is out of range [{min}, {max}]")).format(
-                value=value, min=item.min, max=item.max)
+                value=f"{value:g}", min=_bound(item.min), max=_bound(item.max))
         if item.step is not None:
             k = (value - (item.min or 0)) / item.step
             if abs(k - round(k)) > 1e-9:
                 return _(N_("{value} is not on the scale: expected {min} plus a multiple of "
-                            "{step}")).format(value=value, min=item.min or 0, step=item.step)
+                            "{step}")).format(value=f"{value:g}", min=f"{item.min or 0:g}",
+                                              step=f"{item.step:g}")
         return None
     options = list(item.options)
     if item.type == "choice":
@@ -492,6 +493,11 @@ def check_value(item: Item, value: Any, _: Gettext = str) -> str | None:
     if item.max_length is not None and len(value) > item.max_length:
         return _(N_("{n} characters; at most {max}")).format(n=len(value), max=item.max_length)
     return None
+
+
+def _bound(value: float | None) -> str:
+    """An end of an item's range as a participant reads it (18, not 18.0; none: no bound)."""
+    return "" if value is None else f"{value:g}"
 
 
 def tlx_weights(comparisons: Mapping[str, float]) -> dict[str, int]:
