@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from app.afs.formats import AnswerError
+from app.study.i18n import N_, Gettext
 
 
 class QuestionnaireError(AnswerError):
@@ -36,7 +37,9 @@ class Item:
     the grid min + k * step; ``number``: a number typed in, in [min, max] where given, whole
     when ``step`` is 1 (``step`` None: any); ``choice``: one of ``options``; ``multi``: a list
     of them; ``text``: at most ``max_length`` characters. ``attention`` is the expected answer
-    of an attention check.
+    of an attention check. ``option_keys`` are a shipped item's options in English (their
+    message ids), what is stored whatever language the options are shown in; a protocol's own
+    item has none and is stored as written.
     """
 
     id: str
@@ -51,6 +54,12 @@ class Item:
     max_length: int | None = None
     lines: int | None = None
     attention: float | str | None = None
+    option_keys: tuple[str, ...] = ()
+
+    def key_of(self, option: str) -> str:
+        """What is stored for ``option`` (one of ``options``): its English key where the item
+        has keys, else the option as written."""
+        return self.option_keys[self.options.index(option)] if self.option_keys else option
 
     def to_dict(self) -> dict[str, Any]:
         return {"id": self.id, "text": self.text, "type": self.type, "min": self.min,
@@ -113,8 +122,12 @@ def _custom_item(spec: Any) -> Item:
 Value = float | str | list[str]
 
 
-def validate_answers(q: Questionnaire, answers: Any) -> dict[str, Value]:
+def validate_answers(q: Questionnaire, answers: Any,
+                     _: Gettext = str) -> dict[str, Value]:
     """Check a posted questionnaire and return its answers in item order (numbers as floats).
+
+    ``_`` translates the problems (the participant's page shows them at the item): the
+    study's ``gettext``; English by default.
 
     Raises
     ------
@@ -124,28 +137,29 @@ def validate_answers(q: Questionnaire, answers: Any) -> dict[str, Value]:
         ``field`` is ``answers.<item id>``.
     """
     if not isinstance(answers, Mapping):
-        raise QuestionnaireError("answers", "expected an object mapping item id to an answer")
+        raise QuestionnaireError("answers", _(N_("expected an object mapping item id to an "
+                                                 "answer")))
     out: dict[str, Value] = {}
     for item in q.items:
         field = f"answers.{item.id}"
         if item.id not in answers:
             if item.required:
-                raise QuestionnaireError(field, "missing: this item must be answered")
+                raise QuestionnaireError(field, _(N_("missing: this item must be answered")))
             continue
-        problem = check_value(item, answers[item.id])
+        problem = check_value(item, answers[item.id], _)
         if problem is not None:
             raise QuestionnaireError(field, problem)
         value = answers[item.id]
         out[item.id] = float(value) if item.type in NUMERIC_TYPES else value
     unknown = [key for key in answers if key not in q.item_ids]
     if unknown:
-        raise QuestionnaireError(f"answers.{unknown[0]}",
-                                 f"unknown item; expected only {list(q.item_ids)}")
+        raise QuestionnaireError(f"answers.{unknown[0]}", _(N_(
+            "unknown item; expected only {items}")).format(items=list(q.item_ids)))
     return out
 
 
-def check_value(item: Item, value: Any) -> str | None:
-    """Why ``value`` is no answer to ``item``, or None.
+def check_value(item: Item, value: Any, _: Gettext = str) -> str | None:
+    """Why ``value`` is no answer to ``item`` (in the language of ``_``), or None.
 
     Numbers: booleans, strings, NaN and infinities are refused, as is a value out of [min, max]
     or off the grid min + k * step. A choice is one option's text, a multi a list of distinct
@@ -155,33 +169,44 @@ def check_value(item: Item, value: Any) -> str | None:
     if item.type in NUMERIC_TYPES:
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
                 value):
-            return f"expected a number, got {value!r}"
+            return _(N_("expected a number, got {value}")).format(value=repr(value))
         if (item.min is not None and value < item.min) or (item.max is not None and
                                                            value > item.max):
-            return f"{value} is out of range [{item.min}, {item.max}]"
+            return _(N_("{value} is out of range [{min}, {max}]")).format(
+                value=f"{value:g}", min=_bound(item.min), max=_bound(item.max))
         if item.step is not None:
             k = (value - (item.min or 0)) / item.step
             if abs(k - round(k)) > 1e-9:
-                return (f"{value} is not on the scale: expected {item.min or 0} plus a "
-                        f"multiple of {item.step}")
+                return _(N_("{value} is not on the scale: expected {min} plus a multiple of "
+                            "{step}")).format(value=f"{value:g}", min=f"{item.min or 0:g}",
+                                              step=f"{item.step:g}")
         return None
+    options = list(item.options)
     if item.type == "choice":
         if not isinstance(value, str) or value not in item.options:
-            return f"expected one of the options {list(item.options)}, got {value!r}"
+            return _(N_("expected one of the options {options}, got {value}")).format(
+                options=options, value=repr(value))
         return None
     if item.type == "multi":
         if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-            return f"expected a list of options, got {value!r}"
+            return _(N_("expected a list of options, got {value}")).format(value=repr(value))
         wrong = [v for v in value if v not in item.options]
         if wrong:
-            return f"{wrong[0]!r} is not one of the options {list(item.options)}"
+            return _(N_("{value} is not one of the options {options}")).format(
+                value=repr(wrong[0]), options=options)
         if len(set(value)) != len(value):
-            return "an option is listed more than once"
+            return _(N_("an option is listed more than once"))
         return None
     if not isinstance(value, str):
-        return f"expected a text, got {value!r}"
+        return _(N_("expected a text, got {value}")).format(value=repr(value))
     if not value.strip():
-        return "empty: write an answer" if item.required else "empty: leave the item out"
+        return _(N_("empty: write an answer") if item.required else
+                 N_("empty: leave the item out"))
     if item.max_length is not None and len(value) > item.max_length:
-        return f"{len(value)} characters; at most {item.max_length}"
+        return _(N_("{n} characters; at most {max}")).format(n=len(value), max=item.max_length)
     return None
+
+
+def _bound(value: float | None) -> str:
+    """An end of an item's range as a participant reads it (18, not 18.0; none: no bound)."""
+    return "" if value is None else f"{value:g}"

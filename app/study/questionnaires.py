@@ -19,7 +19,9 @@ demographics       age, gender, prior experience with robots (paper, Participant
 A protocol may add its own (``custom_questionnaires``), built by ``app.study.items``, which
 also says what a questionnaire and an item are and how a posted answer is checked; the scores
 the analysis computes are in ``app.study.scoring``. A shipped item's answer is a number (a
-yes/no item is 0 (no) / 1 (yes)); a choice is its option's text.
+yes/no item is 0 (no) / 1 (yes)); a choice is its option's text. A shipped choice is stored by
+its English option (``Item.option_keys``), so a German study's answers read the same as an
+English one's; a protocol's own options are stored as written.
 """
 
 from __future__ import annotations
@@ -284,13 +286,15 @@ def _closing(conditions: Sequence[tuple[str, str]], _: Gettext) -> Questionnaire
 def _demographics(_: Gettext) -> Questionnaire:
     w = {key: _(text) if isinstance(text, str) else tuple(_(t) for t in text)
          for key, text in DEMOGRAPHICS.items()}
+    experience = (*ROBOT_EXPERIENCE, PREFER_NOT_TO_SAY)
     items = (
         Item("age", w["age"], 18, 100, 1, type="number"),
-        Item("gender", w["gender"], type="choice", options=w["gender_options"]),
+        Item("gender", w["gender"], type="choice", options=w["gender_options"],
+             option_keys=DEMOGRAPHICS["gender_options"]),
         Item("gender_self", w["gender_self"], type="text", required=False, max_length=100,
              lines=1),
         Item("robot_experience", w["robot_experience"], type="choice",
-             options=tuple(_(t) for t in (*ROBOT_EXPERIENCE, PREFER_NOT_TO_SAY))),
+             options=tuple(_(t) for t in experience), option_keys=experience),
     )
     return Questionnaire("demographics", w["title"], "demographics", items, w["text"])
 
