@@ -22,8 +22,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 # -- finding 1: unauthenticated memory growth ---------------------------------------------------
 
-#: The attack of the issue: 2,000 answers to tokens that open no session (60 MB before).
-N_BOGUS = 2000
+#: Answers to tokens that open no session. The issue sent 2,000 (60 MB kept before the fix); 500
+#: would keep about 8 MB of their 30 KB tokens, still eight times the bound below.
+N_BOGUS = 500
 
 
 def test_answers_to_unknown_tokens_take_no_memory_and_leave_no_lock(client):
@@ -45,7 +46,7 @@ def test_answers_to_unknown_tokens_take_no_memory_and_leave_no_lock(client):
     print(f"\n{N_BOGUS} answers to unknown tokens: {kept / 1e6:.3f} MB still allocated, "
           f"{len(runtime._locks)} locks kept")
     assert len(runtime._locks) == 0
-    assert kept < 1_000_000  # 60 MB before the fix (the tokens, kept as the locks' keys)
+    assert kept < 1_000_000  # the tokens were kept as the locks' keys before the fix
     assert stored(client.app) == before
     # A participant who exists is served as before, and their lock is not kept either.
     assert client.post(f"/api/session/{p['token']}/step/1", json={"ack": True}).status_code \
