@@ -45,7 +45,7 @@ lint: install
 tests/e2e/node_modules/.package-lock.json: tests/e2e/package-lock.json
 	cd tests/e2e && npm ci --no-audit --no-fund --loglevel=error
 
-# Two workers (pytest-xdist, `--dist loadgroup`: the browser tests share one), each with its own
+# Two workers (pytest-xdist, `--dist loadgroup`: the browser tests in two groups), each with its own
 # PostgreSQL database (tests/conftest.py); then the tests marked `serial`, alone. The slowest
 # 25 are named at the end of the first run. PYTEST_ARGS narrows both (e.g. to a folder).
 WORKERS ?= 2

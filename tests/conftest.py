@@ -4,8 +4,9 @@ Migrations run once per backend per test run (per worker under pytest-xdist, eac
 own PostgreSQL database ``<name>_gw<N>``); each test then gets a clean database (a copy of the
 migrated SQLite file, or the PostgreSQL tables truncated).
 
-Under pytest-xdist (``make test`` runs ``-n 2 --dist loadgroup``), the browser tests share one
-worker (one chromium, one server), and tests marked ``serial`` are left to a run of their own.
+Under pytest-xdist (``make test`` runs ``-n 2 --dist loadgroup``), the browser tests run in two
+groups (:data:`BROWSER_GROUPS`), each on one worker, and tests marked ``serial`` are left to a
+run of their own.
 """
 
 from __future__ import annotations
@@ -37,12 +38,17 @@ def _migrated_sqlite(tmp_path_factory) -> Path:
 
 
 E2E = Path(__file__).resolve().parent / "e2e"
+#: The browser tests run in two groups, each on one worker with its own chromium and servers:
+#: the whole-session walks and the German walk (the two that pre-render the 3-D clips), and the
+#: rest. A module stays in one group, so its servers and screenshot folder are its worker's.
+BROWSER_GROUPS = {"test_walk.py": "browser-walks", "test_language.py": "browser-walks"}
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
         if item.path.is_relative_to(E2E):
-            item.add_marker(pytest.mark.xdist_group("browser"))
+            group = BROWSER_GROUPS.get(item.path.name, "browser")
+            item.add_marker(pytest.mark.xdist_group(group))
 
 
 def _worker_database(url: str, lock: Path) -> str:
