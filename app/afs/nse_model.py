@@ -21,7 +21,18 @@ mean-squared error is selected" (Sec. "Formalizing NSE Model Learning").
   fit (a ``ParameterSampler`` over lists draws without replacement; a fit's cost grows with
   the trees it builds, and 8 candidates of up to 20 trees keep it near twice the previous
   search's). The lowest mean CV MSE wins, the first sampled of equal scores, as
-  ``RandomizedSearchCV`` ranks;
+  ``RandomizedSearchCV`` ranks, **among the candidates that fit the labelled data best**:
+  each candidate's forest on all the examples is asked for every training row's label (the
+  most frequent, ties to the more severe), and only those reproducing the most rows compete
+  on the MSE (``search_fits_``). Without this condition a row with exactly as many "safe" as
+  "severe" labels (Demo-Action Mismatch in push: the demonstrated ``wrap`` is safe, the
+  robot's move of the unwrapped box severe, one of each per query) decides the search
+  through an artefact of the folds: a training fold that holds more of one label leaves more
+  of the other in its test fold, so a forest that follows the row scores worse than a stump
+  that ignores it, and the stump predicted "safe" for the box (DAM-only sat at Naive's
+  penalty). A model that contradicts what it was told about a row it was trained on has not
+  learned the person's feedback; among models that all reproduce it, CV decides how they
+  generalise to rows not yet labelled;
   ``benchmarks/model_search.py`` prints how often each value wins and the training fit against
   the previous space. Class weights are not searched: scikit-learn 1.9 draws a class-weighted
   forest's bootstrap samples with class-weighted odds, and without bootstrap its per-example
@@ -116,10 +127,14 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
         label is seen). The forest object is built on first access; ``predict`` gets its
         predictions from the same trees without it (``app.afs.forest``).
     best_params_ : dict
-        Forest parameters: the search winner (lowest CV mean-squared error),
+        Forest parameters: the search winner (lowest CV mean-squared error of the best
+        fitting candidates),
         ``FALLBACK_PARAMS`` when the search was skipped, ``{}`` for a single class.
     search_results_ : tuple of (dict, float)
         Each sampled setting with its mean CV mean-squared error (empty without search).
+    search_fits_ : tuple of float
+        Each sampled setting's training fit: the share of distinct training rows whose label
+        its forest on all the examples reproduces (``majority_agreement``).
     cache_hit_ : bool
         Whether the last fit came from the cache.
     classes_ : ndarray of int
@@ -158,9 +173,10 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
         cacheable = isinstance(self.random_state, int) and key_space is not None
         key = (X_p.shape, X_p.tobytes(), y_p.tobytes(), c_p.tobytes(), self.n_iter, self.cv,
                key_space, self.random_state) if cacheable else None
-        (model, best, results), self.cache_hit_ = self._cache().get_or_compute(
+        (model, best, results, fits), self.cache_hit_ = self._cache().get_or_compute(
             key, lambda: self._fit_weighted(X_p, y_p, c_p, space))
         self._model, self.best_params_, self.search_results_ = model, dict(best), results
+        self.search_fits_ = fits
         self.classes_ = model.classes_
         self.n_features_in_ = X.shape[1]
         self.n_rows_ = len(_unique_rows(X_p)[0])
@@ -169,18 +185,23 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
         return self
 
     def _fit_weighted(self, X_p: np.ndarray, y_p: np.ndarray, c_p: np.ndarray,
-                      space: Mapping[str, Any]) -> tuple[Any, dict[str, Any], tuple]:
+                      space: Mapping[str, Any]) -> tuple[Any, dict[str, Any], tuple, tuple]:
         if np.unique(y_p).size == 1:  # one label: every classifier predicts it
-            return DummyClassifier(strategy="most_frequent").fit(X_p, y_p), {}, ()
+            return DummyClassifier(strategy="most_frequent").fit(X_p, y_p), {}, (), ()
         rng = np.random.default_rng(self.random_state)
         search_seed, cv_seed, forest_seed = (int(v) for v in rng.integers(_SEED_BOUND, size=3))
-        results: tuple = ()
         if int(c_p.sum()) < self.cv:
             best = dict(FALLBACK_PARAMS)
-        else:
-            best, results = randomized_search(X_p, y_p, c_p, space, self.n_iter, self.cv,
-                                              search_seed, cv_seed, forest_seed)
-        return _FinalForest(best, forest_seed, X_p, y_p, c_p), best, results
+            return _FinalForest(best, forest_seed, X_p, y_p, c_p), best, (), ()
+        _, results = randomized_search(X_p, y_p, c_p, space, self.n_iter, self.cv,
+                                       search_seed, cv_seed, forest_seed)
+        forests = [_FinalForest(params, forest_seed, X_p, y_p, c_p) for params, _ in results]
+        rows, target = row_majority(X_p, y_p, c_p)
+        fits = tuple(float(np.mean(f.predict(rows) == target)) for f in forests)
+        # Alg. 2 l.8 with one condition: of the candidates, only those that reproduce the most
+        # training rows' labels compete on the CV MSE (first sampled of equal scores).
+        chosen = min(range(len(results)), key=lambda i: (-fits[i], results[i][1]))
+        return forests[chosen], dict(results[chosen][0]), results, fits
 
     @property
     def estimator_(self) -> RandomForestClassifier | DummyClassifier:
@@ -276,11 +297,18 @@ def majority_agreement(model: NSEClassifier, X: np.ndarray, y: np.ndarray,
     """
     X_p, y_p, c_p = weighted_training_set(_check_features(X), _check_labels(y, len(X)),
                                           _check_counts(counts, len(X)))
-    rows, row_of = _unique_rows(X_p)
-    votes = np.zeros((len(rows), N_LABELS), dtype=np.int64)
-    np.add.at(votes, (row_of, y_p), c_p)
-    target = highest_score_label(votes, np.arange(N_LABELS))
+    rows, target = row_majority(X_p, y_p, c_p)
     return float(np.mean(model.predict(rows) == target))
+
+
+def row_majority(X: np.ndarray, y: np.ndarray, counts: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of (row, label) pairs and each row's label: the most frequent, an
+    exact tie going to the more severe (``highest_score_label``)."""
+    rows, row_of = _unique_rows(X)
+    votes = np.zeros((len(rows), N_LABELS), dtype=np.int64)
+    np.add.at(votes, (row_of.reshape(-1), y), counts)
+    return rows, highest_score_label(votes, np.arange(N_LABELS))
 
 
 def predict_table(model: NSEClassifier | None, sa_features: np.ndarray,

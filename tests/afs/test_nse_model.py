@@ -61,7 +61,38 @@ def test_the_default_search_samples_distinct_settings_that_score_differently() -
     assert len(tried) == DEFAULT_N_ITER
     scores = [score for _, score in model.search_results_]
     assert len(set(np.round(scores, 9))) > 1  # the candidates are not all the same model
-    assert model.best_params_ == min(model.search_results_, key=lambda r: r[1])[0]
+    assert model.best_params_ == _expected_winner(model)
+
+
+def _expected_winner(model: NSEClassifier) -> dict:
+    """Of the candidates that fit the most training rows, the first of lowest CV MSE."""
+    assert len(model.search_fits_) == len(model.search_results_)
+    best_fit = max(model.search_fits_)
+    fitting = [r for r, fit in zip(model.search_results_, model.search_fits_, strict=True)
+               if fit == best_fit]
+    return min(fitting, key=lambda r: r[1])[0]
+
+
+def test_a_candidate_that_cannot_fit_a_tied_row_does_not_win_on_its_cv_score() -> None:
+    # Demo-Action Mismatch in push (features box, wrapped, hazard): each query about an
+    # unwrapped box labels the demonstrated wrap safe and the robot's move severe, so the
+    # rows (1, 0, h) hold as many of one as of the other; elsewhere mismatches add false
+    # "severe" labels to mostly safe rows. The counts are those of a 400-budget run.
+    pairs = [((0, 0, 0), 0, 219), ((0, 0, 0), 2, 60), ((0, 0, 1), 0, 90), ((0, 0, 1), 2, 36),
+             ((1, 0, 0), 0, 124), ((1, 0, 0), 2, 124), ((1, 0, 1), 0, 68), ((1, 0, 1), 2, 68),
+             ((1, 1, 0), 0, 165), ((1, 1, 0), 2, 66), ((1, 1, 1), 0, 94), ((1, 1, 1), 2, 37)]
+    X = np.array([row for row, _, _ in pairs])
+    y = np.array([label for _, label, _ in pairs])
+    counts = np.array([n for _, _, n in pairs])
+    model = NSEClassifier(random_state=0).fit(X, y, sample_weight=counts)
+    # a stump scores a lower CV MSE here (the folds' artefact) but calls the box safe
+    lowest_mse = min(model.search_results_, key=lambda r: r[1])
+    assert lowest_mse[0]["max_depth"] == 1
+    assert model.search_fits_[model.search_results_.index(lowest_mse)] < 1.0
+    assert model.best_params_ == _expected_winner(model) != lowest_mse[0]
+    assert majority_agreement(model, X, y, counts) == 1.0
+    unwrapped = np.array([[1, 0, 0], [1, 0, 1]])
+    np.testing.assert_array_equal(model.predict(unwrapped), [Label.SEVERE, Label.SEVERE])
 
 
 def test_leaf_shares_are_scikit_learns_forests() -> None:
@@ -119,9 +150,10 @@ def test_search_picks_the_setting_with_lowest_cv_mse() -> None:
     model = NSEClassifier(n_iter=10, param_distributions=space).fit(X, y)
     assert len(model.search_results_) == 10
     mses = [mse for _, mse in model.search_results_]
-    best = model.search_results_[int(np.argmin(mses))][0]
-    assert model.best_params_ == best
+    assert model.best_params_ == _expected_winner(model)
     assert min(mses) < max(mses)  # the sign matters: the winner is not the worst setting
+    winner_mse = dict((repr(p), m) for p, m in model.search_results_)[repr(model.best_params_)]
+    assert winner_mse < max(mses)
 
 
 def test_fit_depends_only_on_the_multiset_of_examples() -> None:
