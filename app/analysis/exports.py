@@ -270,18 +270,22 @@ class StudyExport:
     def csv(self, name: str) -> str:
         return to_csv(self.table(name))
 
+    def files(self) -> dict[str, str]:
+        """Every export file by its name: each table as ``<name>.csv``, the codebook also as
+        ``codebook.md``, and where it comes from as ``provenance.json``."""
+        return {**{f"{name}.csv": self.csv(name) for name in EXPORT_NAMES},
+                "codebook.md": self.codebook_markdown(),
+                "provenance.json": json.dumps(self.provenance, indent=2) + "\n"}
+
     def write(self, out_dir: str | Path) -> list[Path]:
-        """Every table as ``<name>.csv`` and the codebook also as ``codebook.md``."""
+        """Every export file (:meth:`files`) into ``out_dir``."""
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         written = []
-        for name in EXPORT_NAMES:
-            path = out / f"{name}.csv"
-            path.write_text(self.csv(name), encoding="utf-8")
+        for name, text in self.files().items():
+            path = out / name
+            path.write_text(text, encoding="utf-8")
             written.append(path)
-        path = out / "codebook.md"
-        path.write_text(self.codebook_markdown(), encoding="utf-8")
-        written.append(path)
         return written
 
 

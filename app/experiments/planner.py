@@ -2,8 +2,10 @@
 
 ``dry_run`` walks N simulated participants, each with preferences of their own
 (``app.afs.preferences.draw_preferences``), through a protocol's step machine
-(``app.study.machine``: the same ``new_session`` / ``answer_step`` the server calls, without a
-database), in the protocol's counterbalanced orders. A participant
+(``app.study.machine``: the same ``new_session`` / ``answer_step`` the server calls), in the
+protocol's counterbalanced orders; given a ``DryRunStudy`` it also stores every answer as the
+server does, for the exports and the report a real study gives
+(``app.experiments.dry_run_study``). A participant
 
 * answers every query as the simulated human does (true labels, softmax over safe actions);
 * in the learning conditions declines a query (skips it) with probability 1 - psi(f) of its
@@ -23,7 +25,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -39,12 +41,16 @@ from app.study.counterbalance import assign_order
 from app.study.machine import answer_step, current_step, new_session
 from app.study.protocol import Protocol
 
+if TYPE_CHECKING:
+    from app.experiments.dry_run_study import DryRunStudy
+
 #: The objective measures planned for: column of the results -> what it is.
 MEASURES = {"mean_penalty": "NSE penalty per run", "nse_occurrences": "NSEs per run (mild + "
             "severe)", "mean_severe": "severe NSEs per run"}
 #: The ratings questionnaire whose items D is read from (self-report protocols).
 RATINGS = "format_ratings"
 _NOW = "2026-01-01T00:00:00+00:00"  # a fixed clock: the dry run's records carry no real time
+_CLOCK = datetime.fromisoformat(_NOW)
 
 
 class PlannedParticipant(ParticipantBot):
@@ -99,7 +105,8 @@ class DryRun:
 
 
 def dry_run(protocol: Protocol, participants: int, seed: int = 0,
-            progress: Callable[[int], None] | None = None) -> DryRun:
+            progress: Callable[[int], None] | None = None,
+            study: DryRunStudy | None = None) -> DryRun:
     """Walk ``participants`` simulated participants through ``protocol``'s step machine.
 
     Parameters
@@ -112,6 +119,9 @@ def dry_run(protocol: Protocol, participants: int, seed: int = 0,
         Base seed; participant i's seed is ``series_seed(seed, protocol.id, i)``.
     progress : callable, optional
         Called with the number of participants done after each.
+    study : DryRunStudy, optional
+        Where every participant and answer is also stored, as a real study's are (for its
+        exports and report).
 
     Returns
     -------
@@ -132,9 +142,10 @@ def dry_run(protocol: Protocol, participants: int, seed: int = 0,
         preferences = draw_preferences(participant_seed, tuple(protocol.formats))
         state, walked, written = _walk(ctx, list(orders[order_index]), participant_seed,
                                        PlannedParticipant(protocol, preferences,
-                                                          participant_seed))
+                                                          participant_seed),
+                                       study=study, index=i, order_index=order_index)
         steps, records = steps + walked, records + written
-        rows += _rows(i, state, preferences)
+        rows += _rows(i + 1, state, preferences)
         if progress:
             progress(i + 1)
     results = pd.DataFrame(rows)
@@ -142,16 +153,21 @@ def dry_run(protocol: Protocol, participants: int, seed: int = 0,
     return DryRun(protocol.id, results, effects, time.perf_counter() - start, steps, records)
 
 
-def _walk(ctx: SessionContext, order: list[str], seed: int, bot: PlannedParticipant
+def _walk(ctx: SessionContext, order: list[str], seed: int, bot: PlannedParticipant,
+          study: DryRunStudy | None = None, index: int = 0, order_index: int = 0
           ) -> tuple[dict[str, Any], int, int]:
-    """One participant from the first step to done: (final state, steps, records)."""
+    """One participant from the first step to done: (final state, steps, records); with
+    ``study``, stored there as participant ``index`` of order ``order_index``."""
     state = new_session(ctx, order, seed, _NOW)
+    stored = study.add(index, order_index, order, state, _CLOCK) if study else None
     steps = records = 0
     while True:
         step = current_step(ctx, state).model_dump(mode="json")
         if step["kind"] == "done":
             return state, steps, records
         outcome = answer_step(ctx, state, step["step_id"], bot.answer(step), _NOW)
+        if study is not None and stored is not None:
+            study.save(stored, outcome, _CLOCK)
         state = outcome.state
         steps, records = steps + 1, records + len(outcome.records)
 

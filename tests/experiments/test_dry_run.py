@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 
 from app.afs.preferences import draw_preferences
+from app.analysis.exports import EXPORT_NAMES
 from app.cli import main
 from app.experiments.planner import PlannedParticipant, _walk, dry_run
 from app.study.context import SessionContext
@@ -25,7 +26,7 @@ def pilot_run(tmp_path_factory):
 
 def test_the_dry_run_writes_one_row_per_participant_and_condition_and_the_power(pilot_run):
     protocol = load_protocol("vase_pilot")
-    results = pd.read_csv(pilot_run / "participants.csv")
+    results = pd.read_csv(pilot_run / "simulated_participants.csv")
     assert len(results) == 3 * len(protocol.conditions)
     assert set(results["condition"]) == set(protocol.condition_names)
     assert results.groupby("participant")["condition"].nunique().eq(
@@ -38,7 +39,34 @@ def test_the_dry_run_writes_one_row_per_participant_and_condition_and_the_power(
     for estimate in power["measures"].values():
         if estimate is not None:
             assert 0 <= estimate["partial_eta2"] <= 1 and estimate["n"] == 3
-    assert "participants for 80%" in (pilot_run / "report.md").read_text()
+    assert "participants for 80%" in (pilot_run / "power.md").read_text()
+
+
+def test_the_dry_run_writes_the_exports_and_the_report_of_a_real_study(pilot_run):
+    exports, report = pilot_run / "exports", pilot_run / "report"
+    names = {f"{n}.csv" for n in EXPORT_NAMES} | {"codebook.md", "provenance.json"}
+    assert {p.name for p in exports.iterdir()} == names
+    # the same files the experimenter's export and report give for the study in study.db
+    url = f"sqlite:///{pilot_run / 'study.db'}"
+    again = pilot_run.parent / "again"
+    assert main(["export", "--study", "1", "--database-url", url, "--out", str(again)]) == 0
+    for name in names - {"codebook.md", "provenance.json"}:  # those two carry the export time
+        assert (again / name).read_text() == (exports / name).read_text(), name
+    participants = pd.read_csv(exports / "participants.csv")
+    assert len(participants) == 3 and participants["outcome"].eq("completed").all()
+    results = pd.read_csv(exports / "condition_results.csv")
+    simulated = pd.read_csv(pilot_run / "simulated_participants.csv")
+    merged = results.merge(simulated, on=["participant", "condition"])
+    assert len(merged) == len(simulated)
+    np.testing.assert_allclose(merged["nse_penalty"], merged["mean_penalty"])
+    assert json.loads((exports / "provenance.json").read_text())["protocol"] == "vase_pilot"
+    for name in ("report.md", "report.html", "analysis.json", "anova.csv",
+                 "descriptives.csv", "posthoc.csv"):
+        assert (report / name).is_file(), name
+    analysis = json.loads((report / "analysis.json").read_text())
+    assert analysis["n_participants"] == 3
+    assert "NSE penalty" in (report / "report.md").read_text()
+    assert any((report / "figures").glob("*.png"))
 
 
 def test_the_same_seed_gives_the_same_study_and_another_seed_another() -> None:

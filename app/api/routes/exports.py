@@ -8,7 +8,6 @@ the private table of external IDs (``participants_private.csv``) joins the ZIP o
 from __future__ import annotations
 
 import io
-import json
 import zipfile
 from typing import Annotated
 
@@ -54,11 +53,8 @@ def export_all(study: StudyDep, db: SessionDep, who: InclusionDep,
     export = console_service.exports(db, study, who)
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
-        for name in EXPORT_NAMES:
-            archive.writestr(f"study{study.id}/{name}.csv", export.csv(name))
-        archive.writestr(f"study{study.id}/codebook.md", export.codebook_markdown())
-        archive.writestr(f"study{study.id}/provenance.json",
-                         json.dumps(export.provenance, indent=2) + "\n")
+        for name, text in export.files().items():
+            archive.writestr(f"study{study.id}/{name}", text)
         if include_private:
             archive.writestr(f"study{study.id}/{PRIVATE_EXPORT}.csv",
                              to_csv(private_participants(export)))
