@@ -132,9 +132,10 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
         ``FALLBACK_PARAMS`` when the search was skipped, ``{}`` for a single class.
     search_results_ : tuple of (dict, float)
         Each sampled setting with its mean CV mean-squared error (empty without search).
-    search_fits_ : tuple of float
+    search_fits_ : tuple of float or None
         Each sampled setting's training fit: the share of distinct training rows whose label
-        its forest on all the examples reproduces (``majority_agreement``).
+        its forest on all the examples reproduces (``majority_agreement``); None where it was
+        not needed (a candidate of lower CV MSE reproduces every row).
     cache_hit_ : bool
         Whether the last fit came from the cache.
     classes_ : ndarray of int
@@ -195,13 +196,20 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
             return _FinalForest(best, forest_seed, X_p, y_p, c_p), best, (), ()
         _, results = randomized_search(X_p, y_p, c_p, space, self.n_iter, self.cv,
                                        search_seed, cv_seed, forest_seed)
-        forests = [_FinalForest(params, forest_seed, X_p, y_p, c_p) for params, _ in results]
         rows, target = row_majority(X_p, y_p, c_p)
-        fits = tuple(float(np.mean(f.predict(rows) == target)) for f in forests)
         # Alg. 2 l.8 with one condition: of the candidates, only those that reproduce the most
-        # training rows' labels compete on the CV MSE (first sampled of equal scores).
-        chosen = min(range(len(results)), key=lambda i: (-fits[i], results[i][1]))
-        return forests[chosen], dict(results[chosen][0]), results, fits
+        # training rows' labels compete on the CV MSE (first sampled of equal scores). In
+        # order of MSE, the first that reproduces every row is that winner; the candidates
+        # after it need no training fit (None).
+        fits: list[float | None] = [None] * len(results)
+        forests: dict[int, _FinalForest] = {}
+        for i in sorted(range(len(results)), key=lambda i: results[i][1]):
+            forests[i] = _FinalForest(results[i][0], forest_seed, X_p, y_p, c_p)
+            fits[i] = float(np.mean(forests[i].predict(rows) == target))
+            if fits[i] == 1.0:
+                break
+        chosen = min(forests, key=lambda i: (-(fits[i] or 0.0), results[i][1], i))
+        return forests[chosen], dict(results[chosen][0]), results, tuple(fits)
 
     @property
     def estimator_(self) -> RandomForestClassifier | DummyClassifier:

@@ -155,19 +155,33 @@ def save_answer(session: Session, *, participant: Participant, state: Mapping[st
                 records: Iterable[Record], now: datetime, ended: str | None = None) -> None:
     """Store the new session state and every record of one answer, in one transaction;
     ``ended``: the session has ended with this outcome, which becomes its status."""
+    save_answers(session, participant=participant, answers=[(state, records)], now=now,
+                 ended=ended)
+
+
+def save_answers(session: Session, *, participant: Participant,
+                 answers: Iterable[tuple[Mapping[str, Any], Iterable[Record]]], now: datetime,
+                 ended: str | None = None) -> None:
+    """Several answers of one participant in one transaction: each answer's records with its
+    step, as ``save_answer`` stores them one by one, and the state after the last (a dry run
+    stores a whole simulated session so)."""
+    by_table: dict[type, list[dict[str, Any]]] = {}
+    state: Mapping[str, Any] | None = None
+    for state, records in answers:
+        step_id = int(state["step_id"]) - 1
+        for record in records:
+            model, mapper = _MAPPERS[type(record)]
+            by_table.setdefault(model, []).append(
+                {"participant_id": participant.id, "phase": record.phase,
+                 "condition": record.condition, "order_position": record.order_position,
+                 **mapper(record, step_id)})
+    if state is None:
+        raise ValueError("no answers to save")
     participant.state = dict(state)
     participant.step_id = int(state["step_id"])
     participant.last_activity_at = now
     if ended is not None:
         participant.status = ended
-    step_id = int(state["step_id"]) - 1
-    by_table: dict[type, list[dict[str, Any]]] = {}
-    for record in records:
-        model, mapper = _MAPPERS[type(record)]
-        by_table.setdefault(model, []).append(
-            {"participant_id": participant.id, "phase": record.phase,
-             "condition": record.condition, "order_position": record.order_position,
-             **mapper(record, step_id)})
     # One multi-row INSERT per table, without the unit of work's per-object bookkeeping: an
     # answer writes up to a dozen rows and needs none of them back.
     for model, values in by_table.items():

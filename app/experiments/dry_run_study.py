@@ -2,8 +2,9 @@
 
 The simulated participants of ``app.experiments.planner.dry_run`` are written into a SQLite
 database of their own by the write functions the server uses (``app.db.crud``): the study with
-its protocol snapshot, each participant with their first state, then every answer's new state
-and records in one ``save_answer``, as ``app.api.service.post_step`` does. What a real study's
+its protocol snapshot, each participant with their first state, every answer's records and
+the state after the last answer (``save_answers``: the rows ``app.api.service.post_step``
+writes one answer at a time, in one transaction per participant). What a real study's
 experimenter downloads is then computed by the same code from the same tables:
 
 * the exports (``app.analysis.exports.StudyExport.files``: every CSV table, the codebook, the
@@ -26,7 +27,6 @@ from sqlalchemy import event
 
 from app.db import crud
 from app.db.engine import make_engine, run_migrations, session_factory
-from app.db.models import Participant
 from app.study.machine import Outcome
 from app.study.protocol import Protocol
 
@@ -60,22 +60,20 @@ class DryRunStudy:
                                        protocol=protocol.model_dump(mode="json"), seed=seed,
                                        now=now)
 
-    def add(self, index: int, order_index: int, order: list[str], state: dict[str, Any],
-            now: datetime) -> Participant:
-        """Participant ``index`` (0-based) with their condition order and first state."""
+    def store(self, index: int, order_index: int, order: list[str], first: dict[str, Any],
+              outcomes: list[Outcome], now: datetime) -> None:
+        """Participant ``index`` (0-based) with their condition order, first state and every
+        answer's records; the done step ends the session, as served."""
         participant = crud.add_participant(
             self.session, study=self.study, token=f"dry-run-participant-{index:06d}",
-            order_index=order_index, condition_order=order, state=state, now=now,
+            order_index=order_index, condition_order=order, state=first, now=now,
             label=f"simulated {index + 1}")
-        self.session.commit()
-        return participant
-
-    def save(self, participant: Participant, outcome: Outcome, now: datetime) -> None:
-        """One answer's new state and records; the done step ends the session, as served."""
-        crud.save_answer(self.session, participant=participant, state=outcome.state,
-                         records=outcome.records, now=now,
-                         ended=outcome.state.get("outcome") if outcome.step.kind == "done"
-                         else None)
+        last = outcomes[-1] if outcomes else None
+        ended = last.state.get("outcome") if last and last.step.kind == "done" else None
+        # One transaction per participant: the rows are those of one save per answer.
+        crud.save_answers(self.session, participant=participant,
+                          answers=[(o.state, o.records) for o in outcomes] or [(first, [])],
+                          now=now, ended=ended)
 
     def write_exports(self, out: Path) -> list[Path]:
         """Every export file of the study into ``out``."""

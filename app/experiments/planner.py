@@ -38,7 +38,7 @@ from app.experiments.power import TARGET_POWER, EffectEstimate, estimate_effect
 from app.study.bot import ParticipantBot
 from app.study.context import SessionContext
 from app.study.counterbalance import assign_order
-from app.study.machine import answer_step, current_step, new_session
+from app.study.machine import Outcome, answer_step, current_step, new_session
 from app.study.protocol import Protocol
 
 if TYPE_CHECKING:
@@ -158,16 +158,18 @@ def _walk(ctx: SessionContext, order: list[str], seed: int, bot: PlannedParticip
           ) -> tuple[dict[str, Any], int, int]:
     """One participant from the first step to done: (final state, steps, records); with
     ``study``, stored there as participant ``index`` of order ``order_index``."""
-    state = new_session(ctx, order, seed, _NOW)
-    stored = study.add(index, order_index, order, state, _CLOCK) if study else None
+    first = state = new_session(ctx, order, seed, _NOW)
+    outcomes: list[Outcome] = []
     steps = records = 0
     while True:
         step = current_step(ctx, state).model_dump(mode="json")
         if step["kind"] == "done":
+            if study is not None:
+                study.store(index, order_index, order, first, outcomes, _CLOCK)
             return state, steps, records
         outcome = answer_step(ctx, state, step["step_id"], bot.answer(step), _NOW)
-        if study is not None and stored is not None:
-            study.save(stored, outcome, _CLOCK)
+        if study is not None:
+            outcomes.append(outcome)
         state = outcome.state
         steps, records = steps + 1, records + len(outcome.records)
 

@@ -67,10 +67,15 @@ def test_the_default_search_samples_distinct_settings_that_score_differently() -
 def _expected_winner(model: NSEClassifier) -> dict:
     """Of the candidates that fit the most training rows, the first of lowest CV MSE."""
     assert len(model.search_fits_) == len(model.search_results_)
-    best_fit = max(model.search_fits_)
-    fitting = [r for r, fit in zip(model.search_results_, model.search_fits_, strict=True)
-               if fit == best_fit]
-    return min(fitting, key=lambda r: r[1])[0]
+    fits = [-1.0 if fit is None else fit for fit in model.search_fits_]
+    fitting = [r for r, fit in zip(model.search_results_, fits, strict=True)
+               if fit == max(fits)]
+    skipped = [r for r, fit in zip(model.search_results_, model.search_fits_, strict=True)
+               if fit is None]
+    winner = min(fitting, key=lambda r: r[1])
+    # a candidate's fit is left out only behind one of lower MSE that fits every row
+    assert not skipped or (max(fits) == 1.0 and min(r[1] for r in skipped) >= winner[1])
+    return winner[0]
 
 
 def test_a_candidate_that_cannot_fit_a_tied_row_does_not_win_on_its_cv_score() -> None:
