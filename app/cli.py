@@ -23,7 +23,8 @@ def build_parser() -> argparse.ArgumentParser:
     simulate_command.add_arguments(commands.add_parser(
         "simulate", help="the paper's simulated experiments: results, summary tables, plots"))
     dry_run_command.add_arguments(commands.add_parser(
-        "dry-run", help="walk simulated participants through a protocol: results and power"))
+        "dry-run", help="walk simulated participants through a protocol: the study's "
+                        "exports and report, and the power of its objective measures"))
     render_command.add_arguments(commands.add_parser(
         "render", help="pre-render every robot clip a study of a domain can show"))
     serve.add_arguments(commands.add_parser(
