@@ -30,7 +30,7 @@ letter):
 from __future__ import annotations
 
 import json
-from typing import Any
+from typing import Any, NamedTuple
 
 import pandas as pd
 
@@ -60,6 +60,16 @@ _BASE = (("participant", "integer", "participant id"),
          ("outcome", "string", "how the session ended: completed, no_consent, screened_out or "
                                "timed_out (as participants.csv); empty while it runs"),
          ("time_on_task_s", "number", "seconds from the first answer to the last"))
+
+
+class WideColumn(NamedTuple):
+    """A column of the wide table; ``item`` names the typed item it holds: (questionnaire,
+    item id, where it was asked), None for every other column."""
+
+    name: str
+    type: str
+    description: str
+    item: tuple[str, str, str] | None = None
 
 
 def _timed(protocol: Protocol) -> set[str]:
@@ -110,32 +120,46 @@ def _typed(item: Item) -> bool:
     return item.type != "scale"
 
 
+def typed_names(column: str, item: Item) -> list[str]:
+    """The wide columns of one typed item whose column is ``column``: none for free text, a
+    multi's 0/1 column per option after its own (``<column>_<k>``, k = 1 for the first)."""
+    if item.type == "text":
+        return []
+    if item.type == "multi":
+        return [column, *(f"{column}_{k}" for k in range(1, len(item.options) + 1))]
+    return [column]
+
+
 def _typed_columns(q: Questionnaire, prefix: str, suffix: str,
-                   where: str) -> list[tuple[str, str, str]]:
+                   where: str) -> list[WideColumn]:
     """The wide columns of ``q``'s typed items (free text: none, see the module's note)."""
-    cols: list[tuple[str, str, str]] = []
+    cols: list[WideColumn] = []
     for item in q.items:
-        if not _typed(item) or item.type == "text":
+        names = typed_names(_name(prefix, q.instrument, item.id) + suffix, item) if _typed(
+            item) else []
+        if not names:
             continue
-        name = _name(prefix, q.instrument, item.id) + suffix
+        name, *ticks = names
         about = f"{where}: {q.instrument} item {item.id}, {item.text!r}"
         check = (f"; attention check, expected answer {item.attention}"
                  if item.attention is not None else "")
         if item.type == "choice":
-            cols.append((name, "string", f"{about}: the option chosen (its text), one of "
-                                         f"{'; '.join(item.options)}{check}"))
+            kind, text = "string", (f"{about}: the option chosen (its text), one of "
+                                    f"{'; '.join(item.options)}{check}")
         elif item.type == "multi":
-            cols.append((name, "string", f"{about}: the options ticked, in the options' order, "
-                                         f"separated by ';' (empty: none, or not answered)"))
-            cols += [(f"{name}_{k}", "integer", f"{about}: 1 if {option!r} was ticked, 0 if "
-                                                f"not; empty: not answered")
-                     for k, option in enumerate(item.options, 1)]
+            kind, text = "string", (f"{about}: the options ticked, in the options' order, "
+                                    f"separated by ';' (empty: none, or not answered)")
         else:
             whole = item.type == "likert" or (item.type == "number" and item.step == 1)
             scale = (f"{item.min:g}-{item.max:g}" if item.min is not None
                      and item.max is not None else "a number")
-            cols.append((name, "integer" if whole else "number",
-                         f"{about}: {item.type}, {scale}{check}"))
+            kind, text = "integer" if whole else "number", f"{about}: {item.type}, {scale}{check}"
+        source = (q.instrument, item.id, where)
+        cols.append(WideColumn(name, kind, text, source))
+        if ticks:  # a multi's, one per option
+            cols += [WideColumn(tick, "integer", f"{about}: 1 if {option!r} was ticked, 0 if "
+                                                 f"not; empty: not answered", source)
+                     for tick, option in zip(ticks, item.options, strict=True)]
     return cols
 
 
@@ -159,8 +183,9 @@ def _typed_values(item: Item, column: str, row: dict[str, Any]) -> dict[str, Any
         return {column: row["text"]}
     if item.type == "multi":
         ticked = set(json.loads(row["text"])) if isinstance(row["text"], str) else set()
+        _, *ticks = typed_names(column, item)
         return {column: ";".join(o for o in item.options if o in ticked),
-                **{f"{column}_{k}": int(o in ticked) for k, o in enumerate(item.options, 1)}}
+                **{tick: int(o in ticked) for tick, o in zip(ticks, item.options, strict=True)}}
     return {column: row["value"]}
 
 
@@ -195,10 +220,16 @@ def _measures(q: Questionnaire, weighted: bool) -> list[str]:
 
 def wide_columns(protocol: Protocol) -> list[tuple[str, str, str]]:
     """(column, type, description) of every column of the wide table, in order."""
+    return [(c.name, c.type, c.description) for c in wide_column_sources(protocol)]
+
+
+def wide_column_sources(protocol: Protocol) -> list[WideColumn]:
+    """Every column of the wide table, in order, each with the typed item it holds (the
+    protocol check finds two columns of one name in these: ``app.analysis.wide_clashes``)."""
     timed = _timed(protocol)
     weighted = weighted_tlx_lists(protocol)
     schedule = protocol.questionnaires
-    cols: list[tuple[str, str, str]] = list(_BASE)
+    cols: list[tuple[Any, ...]] = list(_BASE)
     for qid in schedule.after_consent:
         cols += _typed_columns(get_questionnaire(qid, protocol), "", "", "after consent")
     around = [("before", q) for q in schedule.before_condition] + [
@@ -250,7 +281,7 @@ def wide_columns(protocol: Protocol) -> list[tuple[str, str, str]]:
             cols.append((name, "number",
                          f"closing: {MEASURES.get(measure, texts.get(measure, measure))}"))
         cols += _typed_columns(q, "closing", "", "closing")
-    return cols
+    return [WideColumn(*c) for c in cols]
 
 
 def wide_table(protocol: Protocol, participants: pd.DataFrame, questionnaires: pd.DataFrame,

@@ -18,12 +18,19 @@ from typing import Any
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
+from app.analysis.wide_clashes import wide_column_problems
 from app.api.runtime import Runtime, iso, now
 from app.db import crud
 from app.db.models import ProtocolVersion
 from app.study.errors import NotFoundError
-from app.study.protocol import Protocol, list_protocols, load_protocol, protocol_path
-from app.study.protocol_source import read_protocol_text
+from app.study.protocol import (
+    Protocol,
+    ProtocolError,
+    list_protocols,
+    load_protocol,
+    protocol_path,
+)
+from app.study.protocol_source import ProtocolTextError, locate, read_protocol_text
 
 #: ``<name>.v<version>``: a stored protocol version.
 STORED_REF = re.compile(r"([a-z0-9][a-z0-9_-]{0,79})\.v([1-9][0-9]{0,8})")
@@ -52,7 +59,16 @@ def resolve(session: Session, runtime: Runtime, ref: str) -> Resolved:
     if path is None:
         raise NotFoundError(f"there is no protocol {ref!r}; there are "
                             f"{[p['id'] for p in listing(session, runtime)]}")
-    return Resolved(ref, load_protocol(path), None, Path(path).read_text(encoding="utf-8"))
+    return Resolved(ref, _load_file(path), None, Path(path).read_text(encoding="utf-8"))
+
+
+def _load_file(path: str | Path) -> Protocol:
+    """A protocol file, checked as a protocol text is (its wide columns too)."""
+    protocol = load_protocol(path)
+    problems = wide_column_problems(protocol)
+    if problems:
+        raise ProtocolError(problems, source=str(path))
+    return protocol
 
 
 def summary(protocol: Protocol) -> dict[str, Any]:
@@ -72,7 +88,7 @@ def listing(session: Session, runtime: Runtime) -> list[dict[str, Any]]:
     for name in list_protocols(runtime.protocol_dir):
         entry: dict[str, Any] = {"id": name, "kind": "shipped", "name": name}
         try:
-            protocol = load_protocol(protocol_path(name, runtime.protocol_dir))
+            protocol = _load_file(protocol_path(name, runtime.protocol_dir))
         except ValueError as exc:  # a broken protocol file is listed, not hidden
             out.append({**entry, "title": name, "error": str(exc)})
             continue
@@ -90,8 +106,13 @@ def document(session: Session, runtime: Runtime, ref: str) -> dict[str, Any]:
 
 
 def check(text: str, json_body: bool = False) -> Protocol:
-    """Validate a protocol text; raises ``ProtocolTextError`` listing every problem."""
-    return read_protocol_text(text, json_body=json_body)[0]
+    """Validate a protocol text; raises ``ProtocolTextError`` listing every problem (those of
+    its wide columns once the rest is valid: they are found in the protocol it makes)."""
+    protocol = read_protocol_text(text, json_body=json_body)[0]
+    problems = wide_column_problems(protocol)
+    if problems:
+        raise ProtocolTextError(locate(text, problems, json_body))
+    return protocol
 
 
 def store(session: Session, runtime: Runtime, text: str, json_body: bool = False,

@@ -165,3 +165,87 @@ def test_a_kept_parameter_that_clashes_with_a_column_is_a_422_at_it(client, kept
 def test_the_reserved_names_are_the_participant_columns():
     """The protocol check's list is the export's columns (the check cannot import them)."""
     assert set(PARTICIPANT_COLUMNS) == set(columns("participants")) | set(PRIVATE_COLUMNS)
+
+
+def _with(*questionnaires: dict, after_consent: tuple[str, ...] = (), **slots) -> dict:
+    """The outcomes protocol with more questionnaires of its own, asked after consent (and in
+    ``slots``, e.g. ``after_condition=[...]``)."""
+    data = _protocol()
+    data["custom_questionnaires"] += list(questionnaires)
+    data["questionnaires"]["after_consent"] += list(after_consent)
+    data["questionnaires"].update(slots)
+    return data
+
+
+def _q(qid: str, *items: dict) -> dict:
+    return {"id": qid, "title": f"About {qid}", "items": list(items)}
+
+
+def _number(iid: str) -> dict:
+    return {"id": iid, "type": "number", "text": f"How many {iid}?"}
+
+
+def _liked_1_first(data: dict) -> dict:
+    data["custom_questionnaires"][0]["items"].insert(0, _number("liked_1"))
+    return data
+
+
+#: (protocol, the item's path under custom_questionnaires, words of the message, the column)
+CLASHES = [
+    # An item named like a multi's 0/1 column: the multi (later in the table) is at fault.
+    (_liked_1_first(_protocol()), (0, "items", 4, "id"),
+     ("'experience' item 'liked'", "'experience' item 'liked_1'"), "experience_liked_1"),
+    # The same, around each condition: one message, not one per condition.
+    (_liked_1_first(_protocol(questionnaires={"after_condition": ["experience"]})),
+     (0, "items", 4, "id"), ("item 'liked'", "item 'liked_1'", "after"), "ri_experience_liked_1"),
+    # Questionnaire and item ids that join to one name.
+    (_with(_q("a_b", _number("c")), _q("a", _number("b_c")), after_consent=("a_b", "a")),
+     (2, "items", 0, "id"), ("'a' item 'b_c'", "'a_b' item 'c'"), "a_b_c"),
+    # An item and a shipped questionnaire's item.
+    (_with(_q("demographics_robot", _number("experience")),
+           after_consent=("demographics_robot",)), (1, "items", 0, "id"),
+     ("'demographics_robot' item 'experience'", "'demographics' item 'robot_experience'"),
+     "demographics_robot_experience"),
+    # Items and the columns the wide export always has: the participant's, a condition's, a
+    # format's practice, a condition's score.
+    (_with(_q("is", _number("test")), after_consent=("is",)), (1, "items", 0, "id"),
+     ("'is' item 'test'", "own column", "test participant"), "is_test"),
+    (_with(_q("afs", _number("position")), after_consent=("afs",)), (1, "items", 0, "id"),
+     ("'afs' item 'position'", "own column", "position of afs"), "afs_position"),
+    (_with(_q("train", _number("dam_answered")), after_consent=("train",)),
+     (1, "items", 0, "id"), ("'train' item 'dam_answered'", "practice queries"),
+     "train_dam_answered"),
+    (_with(_q("pilot", _number("critical_states")),
+           after_condition=["alignment", "pilot_assessment", "pilot"]), (1, "items", 0, "id"),
+     ("'pilot' item 'critical_states'", "own column", "ri, after"), "ri_pilot_critical_states"),
+]
+
+
+@pytest.mark.parametrize(("data", "path", "words", "column"), CLASHES)
+def test_two_wide_columns_of_one_name_are_a_422_at_the_item(client, data, path, words, column):
+    body = yaml.safe_dump(data, sort_keys=False)
+    response = client.post("/api/protocols/check", content=body, headers=YAML)
+    assert response.status_code == 422, response.text
+    errors = response.json()["errors"]
+    assert [tuple(e["loc"]) for e in errors] == [("body", "custom_questionnaires", *path)], errors
+    message = errors[0]["msg"]
+    assert all(w in message for w in (*words, f"column {column!r}")), message
+    # The editor can mark the line where the item's id is written.
+    lines = body.splitlines()
+    assert errors[0]["line"] is not None and "id:" in lines[errors[0]["line"] - 1], errors
+    # Storing it is refused alike.
+    stored = client.post("/api/protocols", content=body, headers=YAML)
+    assert stored.status_code == 422 and stored.json()["errors"] == errors
+
+
+def test_ids_that_make_no_second_column_are_accepted(client):
+    # Free text has no wide column, so a text item may be named like a multi's option column;
+    # the same questionnaire in several slots gets a column per slot.
+    data = _protocol(questionnaires={"after_consent": ["experience"],
+                                     "after_condition": ["experience"]})
+    data["custom_questionnaires"][0]["items"].append(
+        {"id": "liked_1", "type": "text", "text": "Why?", "required": False})
+    response = client.post("/api/protocols/check", content=yaml.safe_dump(data), headers=YAML)
+    assert response.status_code == 200, response.text
+    assert client.post("/api/protocols/check", content=yaml.safe_dump(_protocol()),
+                       headers=YAML).status_code == 200
