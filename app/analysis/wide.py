@@ -79,7 +79,9 @@ def _timed(protocol: Protocol) -> set[str]:
 
 
 def _suffix(instrument: str, timing: Any, timed: set[str]) -> str:
-    return f"_{timing}" if isinstance(timing, str) and timing and instrument in timed else ""
+    """``_before`` / ``_after`` around a condition; never after consent, where a timed
+    instrument may be asked too (its column there is ``<questionnaire>_<item>``)."""
+    return f"_{timing}" if timing in ("before", "after") and instrument in timed else ""
 
 
 def _prefix(condition: Any, fmt: Any, phase: Any, timing: Any) -> str:

@@ -15,6 +15,8 @@ import yaml
 
 from app.analysis.codebook import columns
 from app.analysis.private import PRIVATE_COLUMNS
+from app.analysis.wide import wide_columns
+from app.study.protocol import protocol_from_dict
 from app.study.protocol.checks import PARTICIPANT_COLUMNS
 from tests.api.conftest import AUTH, make_bot, run_to_end
 from tests.api.test_outcomes import DEMOGRAPHICS, GOOD, YAML, _csv, _join, _post, _protocol
@@ -249,3 +251,35 @@ def test_ids_that_make_no_second_column_are_accepted(client):
     assert response.status_code == 200, response.text
     assert client.post("/api/protocols/check", content=yaml.safe_dump(_protocol()),
                        headers=YAML).status_code == 200
+
+
+def test_every_item_type_in_every_slot_gives_a_wide_table_of_unique_names(client):
+    data = _protocol(screening={})  # the bot may miss the attention check
+    data["questionnaires"] = {"after_consent": ["demographics", "experience"],
+                              "before_condition": ["experience"],
+                              "after_condition": ["alignment", "pilot_assessment", "experience"],
+                              "closing": ["closing", "experience"]}
+    data["training"]["after_format"] = ["format_ratings", "experience"]
+    study = _study_of(client, data)
+    token = _join(client, study, "p_all")
+    run_to_end(client, token, make_bot("vase_pilot", seed=5))
+    assert client.get(f"/api/session/{token}/step").json()["outcome"] == "completed"
+    response = client.get(f"/api/studies/{study['id']}/export/wide.csv", headers=AUTH)
+    header = response.text.splitlines()[0].split(",")
+    assert len(header) == len(set(header)), sorted(c for c in header if header.count(c) > 1)
+    # Every answer is in a column the protocol declares (none appended beside them).
+    assert header == [c for c, _, _ in wide_columns(protocol_from_dict(data))]
+    row = pd.read_csv(io.StringIO(response.text)).iloc[0]
+    # Each slot's columns are there, each holding this participant's answer (around a
+    # condition with the timing, as the questionnaire is asked both before and after).
+    conditions = [c["name"] for c in data["conditions"]]
+    slots = [("experience", ""), ("closing_experience", ""),
+             *((f"train_{f}_experience", "") for f in data["formats"]),
+             *((f"{c}_experience", t) for c in conditions for t in ("_before", "_after"))]
+    for prefix, timing in slots:
+        for item in ("comfort", "effort", "check_1", "hours"):
+            assert not pd.isna(row[f"{prefix}_{item}{timing}"]), (prefix, item, timing)
+        ticks = [row[f"{prefix}_liked{timing}_{k}"] for k in (1, 2, 3)]
+        assert set(ticks) <= {0, 1}, (prefix, timing, ticks)
+        assert f"{prefix}_remarks{timing}" not in header
+    assert header.count("demographics_age") == 1 and not pd.isna(row["demographics_age"])
