@@ -18,7 +18,7 @@ from app.analysis.private import PRIVATE_COLUMNS
 from app.analysis.wide import wide_columns
 from app.study.protocol import protocol_from_dict
 from app.study.protocol.checks import PARTICIPANT_COLUMNS
-from tests.api.conftest import AUTH, make_bot, run_to_end
+from tests.api.conftest import AUTH, client_with, make_bot, run_to_end
 from tests.api.test_outcomes import DEMOGRAPHICS, GOOD, YAML, _csv, _join, _post, _protocol
 
 #: The multi answered out of the options' order: the wide column lists them in that order.
@@ -238,6 +238,22 @@ def test_two_wide_columns_of_one_name_are_a_422_at_the_item(client, data, path, 
     # Storing it is refused alike.
     stored = client.post("/api/protocols", content=body, headers=YAML)
     assert stored.status_code == 422 and stored.json()["errors"] == errors
+
+
+def test_a_protocol_file_whose_columns_clash_is_listed_broken_and_makes_no_study(
+        database_url, tmp_path):
+    data = {**CLASHES[2][0], "id": "clash"}
+    folder = tmp_path / "protocols"
+    folder.mkdir()
+    (folder / "clash.yaml").write_text(yaml.safe_dump(data))
+    with client_with(database_url, protocol_dir=folder) as client:
+        listed = {p["id"]: p for p in client.get("/api/protocols", headers=AUTH).json()}
+        assert "'a_b_c'" in listed["clash"]["error"], listed["clash"]
+        response = client.post("/api/studies", json={"protocol": "clash"}, headers=AUTH)
+        assert response.status_code == 422, response.text
+        errors = {tuple(e["loc"]): e["msg"] for e in response.json()["errors"]}
+        assert "'a_b_c'" in errors[("body", "protocol", "custom_questionnaires", 2, "items", 0,
+                                    "id")], errors
 
 
 def test_ids_that_make_no_second_column_are_accepted(client):
