@@ -25,6 +25,9 @@ letter):
   0/1 column per option, ``<column>_<k>`` for the k-th option (1 = first), which tell "none
   ticked" (all 0) from "not answered" (empty). Free-text items are in the long table only: a
   paragraph is not a variable to test, and it may identify the person.
+
+Every name is the table's only column of that name: a protocol whose own items would meet in
+one (or meet a column above) is refused when it is checked (``app.analysis.wide_clashes``).
 """
 
 from __future__ import annotations
