@@ -15,8 +15,10 @@ import yaml
 
 from app.analysis.codebook import columns
 from app.analysis.private import PRIVATE_COLUMNS
+from app.analysis.wide import wide_columns
+from app.study.protocol import protocol_from_dict
 from app.study.protocol.checks import PARTICIPANT_COLUMNS
-from tests.api.conftest import AUTH, make_bot, run_to_end
+from tests.api.conftest import AUTH, client_with, make_bot, run_to_end
 from tests.api.test_outcomes import DEMOGRAPHICS, GOOD, YAML, _csv, _join, _post, _protocol
 
 #: The multi answered out of the options' order: the wide column lists them in that order.
@@ -165,3 +167,135 @@ def test_a_kept_parameter_that_clashes_with_a_column_is_a_422_at_it(client, kept
 def test_the_reserved_names_are_the_participant_columns():
     """The protocol check's list is the export's columns (the check cannot import them)."""
     assert set(PARTICIPANT_COLUMNS) == set(columns("participants")) | set(PRIVATE_COLUMNS)
+
+
+def _with(*questionnaires: dict, after_consent: tuple[str, ...] = (), **slots) -> dict:
+    """The outcomes protocol with more questionnaires of its own, asked after consent (and in
+    ``slots``, e.g. ``after_condition=[...]``)."""
+    data = _protocol()
+    data["custom_questionnaires"] += list(questionnaires)
+    data["questionnaires"]["after_consent"] += list(after_consent)
+    data["questionnaires"].update(slots)
+    return data
+
+
+def _q(qid: str, *items: dict) -> dict:
+    return {"id": qid, "title": f"About {qid}", "items": list(items)}
+
+
+def _number(iid: str) -> dict:
+    return {"id": iid, "type": "number", "text": f"How many {iid}?"}
+
+
+def _liked_1_first(data: dict) -> dict:
+    data["custom_questionnaires"][0]["items"].insert(0, _number("liked_1"))
+    return data
+
+
+#: (protocol, the item's path under custom_questionnaires, words of the message, the column)
+CLASHES = [
+    # An item named like a multi's 0/1 column: the multi (later in the table) is at fault.
+    (_liked_1_first(_protocol()), (0, "items", 4, "id"),
+     ("'experience' item 'liked'", "'experience' item 'liked_1'"), "experience_liked_1"),
+    # The same, around each condition: one message, not one per condition.
+    (_liked_1_first(_protocol(questionnaires={"after_condition": ["experience"]})),
+     (0, "items", 4, "id"), ("item 'liked'", "item 'liked_1'", "after"), "ri_experience_liked_1"),
+    # Questionnaire and item ids that join to one name.
+    (_with(_q("a_b", _number("c")), _q("a", _number("b_c")), after_consent=("a_b", "a")),
+     (2, "items", 0, "id"), ("'a' item 'b_c'", "'a_b' item 'c'"), "a_b_c"),
+    # An item and a shipped questionnaire's item.
+    (_with(_q("demographics_robot", _number("experience")),
+           after_consent=("demographics_robot",)), (1, "items", 0, "id"),
+     ("'demographics_robot' item 'experience'", "'demographics' item 'robot_experience'"),
+     "demographics_robot_experience"),
+    # Items and the columns the wide export always has: the participant's, a condition's, a
+    # format's practice, a condition's score.
+    (_with(_q("is", _number("test")), after_consent=("is",)), (1, "items", 0, "id"),
+     ("'is' item 'test'", "own column", "test participant"), "is_test"),
+    (_with(_q("afs", _number("position")), after_consent=("afs",)), (1, "items", 0, "id"),
+     ("'afs' item 'position'", "own column", "position of afs"), "afs_position"),
+    (_with(_q("train", _number("dam_answered")), after_consent=("train",)),
+     (1, "items", 0, "id"), ("'train' item 'dam_answered'", "practice queries"),
+     "train_dam_answered"),
+    (_with(_q("pilot", _number("critical_states")),
+           after_condition=["alignment", "pilot_assessment", "pilot"]), (1, "items", 0, "id"),
+     ("'pilot' item 'critical_states'", "own column", "ri, after"), "ri_pilot_critical_states"),
+]
+
+
+@pytest.mark.parametrize(("data", "path", "words", "column"), CLASHES)
+def test_two_wide_columns_of_one_name_are_a_422_at_the_item(client, data, path, words, column):
+    body = yaml.safe_dump(data, sort_keys=False)
+    response = client.post("/api/protocols/check", content=body, headers=YAML)
+    assert response.status_code == 422, response.text
+    errors = response.json()["errors"]
+    assert [tuple(e["loc"]) for e in errors] == [("body", "custom_questionnaires", *path)], errors
+    message = errors[0]["msg"]
+    assert all(w in message for w in (*words, f"column {column!r}")), message
+    # The editor can mark the line where the item's id is written.
+    lines = body.splitlines()
+    assert errors[0]["line"] is not None and "id:" in lines[errors[0]["line"] - 1], errors
+    # Storing it is refused alike.
+    stored = client.post("/api/protocols", content=body, headers=YAML)
+    assert stored.status_code == 422 and stored.json()["errors"] == errors
+
+
+def test_a_protocol_file_whose_columns_clash_is_listed_broken_and_makes_no_study(
+        database_url, tmp_path):
+    data = {**CLASHES[2][0], "id": "clash"}
+    folder = tmp_path / "protocols"
+    folder.mkdir()
+    (folder / "clash.yaml").write_text(yaml.safe_dump(data))
+    with client_with(database_url, protocol_dir=folder) as client:
+        listed = {p["id"]: p for p in client.get("/api/protocols", headers=AUTH).json()}
+        assert "'a_b_c'" in listed["clash"]["error"], listed["clash"]
+        response = client.post("/api/studies", json={"protocol": "clash"}, headers=AUTH)
+        assert response.status_code == 422, response.text
+        errors = {tuple(e["loc"]): e["msg"] for e in response.json()["errors"]}
+        assert "'a_b_c'" in errors[("body", "protocol", "custom_questionnaires", 2, "items", 0,
+                                    "id")], errors
+
+
+def test_ids_that_make_no_second_column_are_accepted(client):
+    # Free text has no wide column, so a text item may be named like a multi's option column;
+    # the same questionnaire in several slots gets a column per slot.
+    data = _protocol(questionnaires={"after_consent": ["experience"],
+                                     "after_condition": ["experience"]})
+    data["custom_questionnaires"][0]["items"].append(
+        {"id": "liked_1", "type": "text", "text": "Why?", "required": False})
+    response = client.post("/api/protocols/check", content=yaml.safe_dump(data), headers=YAML)
+    assert response.status_code == 200, response.text
+    assert client.post("/api/protocols/check", content=yaml.safe_dump(_protocol()),
+                       headers=YAML).status_code == 200
+
+
+def test_every_item_type_in_every_slot_gives_a_wide_table_of_unique_names(client):
+    data = _protocol(screening={})  # the bot may miss the attention check
+    data["questionnaires"] = {"after_consent": ["demographics", "experience"],
+                              "before_condition": ["experience"],
+                              "after_condition": ["alignment", "pilot_assessment", "experience"],
+                              "closing": ["closing", "experience"]}
+    data["training"]["after_format"] = ["format_ratings", "experience"]
+    study = _study_of(client, data)
+    token = _join(client, study, "p_all")
+    run_to_end(client, token, make_bot("vase_pilot", seed=5))
+    assert client.get(f"/api/session/{token}/step").json()["outcome"] == "completed"
+    response = client.get(f"/api/studies/{study['id']}/export/wide.csv", headers=AUTH)
+    header = response.text.splitlines()[0].split(",")
+    assert len(header) == len(set(header)), sorted(c for c in header if header.count(c) > 1)
+    # Every answer is in a column the protocol declares (none appended beside them).
+    assert header == [c for c, _, _ in wide_columns(protocol_from_dict(data))]
+    row = pd.read_csv(io.StringIO(response.text)).iloc[0]
+    # Each slot's columns are there, each holding this participant's answer (around a
+    # condition with the timing, as the questionnaire is asked both before and after).
+    conditions = [c["name"] for c in data["conditions"]]
+    slots = [("experience", ""), ("closing_experience", ""),
+             *((f"train_{f}_experience", "") for f in data["formats"]),
+             *((f"{c}_experience", t) for c in conditions for t in ("_before", "_after"))]
+    for prefix, timing in slots:
+        for item in ("comfort", "effort", "check_1", "hours"):
+            assert not pd.isna(row[f"{prefix}_{item}{timing}"]), (prefix, item, timing)
+        ticks = [row[f"{prefix}_liked{timing}_{k}"] for k in (1, 2, 3)]
+        assert set(ticks) <= {0, 1}, (prefix, timing, ticks)
+        assert f"{prefix}_remarks{timing}" not in header
+    assert header.count("demographics_age") == 1 and not pd.isna(row["demographics_age"])
