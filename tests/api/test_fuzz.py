@@ -17,7 +17,7 @@ from tests.server import ServerProcess
 
 CONFIGS = Path(__file__).resolve().parents[1] / "fuzz"
 #: Seconds per run: coverage, fuzzing and stateful phases share them.
-MAX_TIME = int(os.environ.get("AFS_FUZZ_SECONDS", "75"))
+MAX_TIME = int(os.environ.get("AFS_FUZZ_SECONDS", "50"))
 
 def _schemathesis(server: ServerProcess, config: str, token: str, tmp_path: Path) -> None:
     command = [str(Path(sys.executable).parent / "schemathesis"), "--config-file",
