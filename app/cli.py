@@ -3,42 +3,47 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from collections.abc import Sequence
 
-from app.afs import demo
-from app.analysis import analyze_command, export_command
-from app.api import serve
-from app.db import migrate as migrate_command
-from app.experiments import command as simulate_command
-from app.experiments import dry_run_command
-from app.render import command as render_command
+#: command -> (the module that adds its arguments and runs it, its help).
+COMMANDS = {
+    "demo": ("app.afs.demo", "a quick simulated AFS run that prints what the robot learned"),
+    "simulate": ("app.experiments.command",
+                 "the paper's simulated experiments: results, summary tables, plots"),
+    "dry-run": ("app.experiments.dry_run_command",
+                "walk simulated participants through a protocol: results and power"),
+    "render": ("app.render.command", "pre-render every robot clip a study of a domain can show"),
+    "serve": ("app.api.serve",
+              "run the study server (SQLite by default, PostgreSQL via --database-url)"),
+    "migrate": ("app.db.migrate",
+                "bring the database to the newest schema (once, before the hosts start)"),
+    "export": ("app.analysis.export_command",
+               "write a study's exports (long, wide, per query, ...) and codebook"),
+    "analyze": ("app.analysis.analyze_command",
+                "the paper's analysis of a study or an exported CSV: report, box plots"),
+}
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser; with ``only``, just that command's module is imported (and its arguments).
+
+    A command module brings its libraries (pandas, plotting, rendering), so none is imported
+    before it is asked for: ``serve`` then holds none it does not use, nor do its workers, which
+    are started by re-importing this module (multiprocessing's spawn)."""
     parser = argparse.ArgumentParser(prog="afs-study", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
-    demo.add_arguments(commands.add_parser(
-        "demo", help="a quick simulated AFS run that prints what the robot learned"))
-    simulate_command.add_arguments(commands.add_parser(
-        "simulate", help="the paper's simulated experiments: results, summary tables, plots"))
-    dry_run_command.add_arguments(commands.add_parser(
-        "dry-run", help="walk simulated participants through a protocol: results and power"))
-    render_command.add_arguments(commands.add_parser(
-        "render", help="pre-render every robot clip a study of a domain can show"))
-    serve.add_arguments(commands.add_parser(
-        "serve", help="run the study server (SQLite by default, PostgreSQL via --database-url)"))
-    migrate_command.add_arguments(commands.add_parser(
-        "migrate", help="bring the database to the newest schema (once, before the hosts start)"))
-    export_command.add_arguments(commands.add_parser(
-        "export", help="write a study's exports (long, wide, per query, ...) and codebook"))
-    analyze_command.add_arguments(commands.add_parser(
-        "analyze", help="the paper's analysis of a study or an exported CSV: report, box plots"))
+    for name, (module, text) in COMMANDS.items():
+        sub = commands.add_parser(name, help=text)
+        if only in (None, name):
+            importlib.import_module(module).add_arguments(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(argv[0] if argv and argv[0] in COMMANDS else None)
     args = parser.parse_args(argv)
     try:
         return int(args.run(args) or 0)

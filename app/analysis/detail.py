@@ -17,7 +17,7 @@ from app.afs.domains.base import TabularMDP
 from app.afs.formats import get_format
 from app.afs.labels import LABEL_NAMES
 from app.afs.strategies import restore_learner
-from app.analysis.exports import seconds_between
+from app.analysis.catalogue import seconds_between
 from app.db import crud
 from app.db.models import ConditionResult, Iteration, Participant, PreferenceEstimate, Response
 from app.db.models import StepLog as StepRow

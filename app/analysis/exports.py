@@ -27,7 +27,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-from collections.abc import Callable
 from datetime import UTC, datetime
 from functools import cached_property
 from pathlib import Path
@@ -37,6 +36,7 @@ import pandas as pd
 from sqlalchemy.orm import Session
 
 from app.analysis import codebook as cb
+from app.analysis.catalogue import EXPORT_NAMES, seconds_between
 from app.analysis.inclusion import Inclusion
 from app.analysis.measures import (
     closing_aspect,
@@ -59,9 +59,6 @@ from app.db.models import (
 )
 from app.study.plan import Stage, session_outline
 from app.study.protocol import Protocol, protocol_from_dict
-
-EXPORT_NAMES = ("participants", "questionnaires", "scores", "wide", "responses", "steps",
-                "iterations", "preference_models", "condition_results", "codebook")
 
 
 class StudyExport:
@@ -346,9 +343,6 @@ def _frame(name: str, rows: list[dict[str, Any]]) -> pd.DataFrame:
     return frame
 
 
-_parse: Callable[[str], datetime] = datetime.fromisoformat
-
-
 def _timing(step: StepLog | None) -> dict[str, Any]:
     """When a step was sent and answered, by the server's and by the participant's clock."""
     if step is None:
@@ -362,9 +356,3 @@ def _timing(step: StepLog | None) -> dict[str, Any]:
             "client_response_time_s": seconds_between(step.client_shown_at,
                                                       step.client_answered_at),
             "client_time_ms": step.client_time_ms}
-
-
-def seconds_between(start: str | None, end: str | None) -> float | None:
-    if not start or not end:
-        return None
-    return round((_parse(end) - _parse(start)).total_seconds(), 3)

@@ -14,8 +14,10 @@ filtered later; the analysis of exported CSV files filters on them the same way.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import pandas as pd
+if TYPE_CHECKING:  # the server processes import Inclusion without pandas (app.analysis.catalogue)
+    import pandas as pd
 
 WITHDRAWN = "withdrawn"
 
@@ -67,6 +69,8 @@ def filter_frame(frame: pd.DataFrame, inclusion: Inclusion
         The kept rows; the participants left out by reason (``withdrawn``, ``test``); notes on
         what could not be checked because the table lacks ``status`` or ``is_test``.
     """
+    import pandas as pd
+
     notes = []
     keep = pd.Series(True, index=frame.index)
     left_out: dict[str, list[int]] = {"withdrawn": [], "test": []}
@@ -97,4 +101,6 @@ def _truthy(value: object) -> bool:
     """``is_test`` as pandas reads it from CSV: a bool, or the text True/False."""
     if isinstance(value, str):
         return value.strip().lower() in ("true", "1", "yes")
+    import pandas as pd
+
     return bool(value) if not pd.isna(value) else False

@@ -17,10 +17,10 @@ from __future__ import annotations
 
 import pandas as pd
 
+from app.analysis.catalogue import PRIVATE_EXPORT  # noqa: F401 (its home for callers)
 from app.analysis.exports import StudyExport
 from app.study.protocol import Protocol
 
-PRIVATE_EXPORT = "participants_private"
 PRIVATE_COLUMNS = ("participant", "external_id", "label", "status", "is_test", "completed",
                    "outcome", "completion_code", "created_at", "last_activity_at")
 

@@ -16,7 +16,6 @@ import sys
 
 from fastapi import FastAPI
 
-from app.api import report_jobs
 from app.api.logs import install_access_log_redaction
 from app.api.main import create_app
 from app.config import Settings, weak_admin_token_warning
@@ -49,7 +48,7 @@ def warm_up(app: FastAPI) -> None:
     with app.state.session_factory() as session:
         for study in crud.list_studies(session):
             runtime.context(study)
-    report_jobs.prestart()
+    app.state.reports.ensure_runner()  # its libraries load before the first report asks
     gc.collect()
     gc.freeze()
 

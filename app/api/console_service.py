@@ -7,23 +7,25 @@ analysis report.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sqlalchemy.orm import Session
 
 from app.afs.formats import get_format
 from app.afs.selection import ClusterStateSelector
 from app.afs.strategies import make_selectors
+from app.analysis.catalogue import EXPORT_NAMES, PRIVATE_EXPORT
 from app.analysis.detail import participant_detail
-from app.analysis.exports import EXPORT_NAMES, StudyExport, to_csv
 from app.analysis.inclusion import Inclusion
 from app.analysis.options import DEFAULT_POSTHOC
-from app.analysis.private import PRIVATE_EXPORT, private_participants
 from app.api.runtime import Runtime, iso
 from app.db import crud
 from app.db.models import Participant, Study
 from app.study.errors import ConflictError, NotFoundError
 from app.study.machine import current_step
+
+if TYPE_CHECKING:
+    from app.analysis.exports import StudyExport
 
 #: Withdrawn and test participants left out (the exports' default).
 DEFAULT_INCLUSION = Inclusion()
@@ -148,12 +150,17 @@ def detail(session: Session, runtime: Runtime, study: Study, participant_id: int
 
 def exports(session: Session, study: Study,
             inclusion: Inclusion = DEFAULT_INCLUSION) -> StudyExport:
+    from app.analysis.exports import StudyExport  # pandas: loaded where an export is made
+
     return StudyExport(session, study, include_withdrawn=inclusion.include_withdrawn,
                        include_test=inclusion.include_test)
 
 
 def export_csv(session: Session, study: Study, name: str, inclusion: Inclusion) -> str:
     """One export as CSV: a research table, or the private table of external IDs."""
+    from app.analysis.exports import to_csv
+    from app.analysis.private import private_participants
+
     export = exports(session, study, inclusion)
     if name == PRIVATE_EXPORT:
         return to_csv(private_participants(export))

@@ -59,6 +59,7 @@ _DESCRIPTIONS = {
     415: "The request body is not of a media type this route takes",
     422: "The request has problems, each listed at its location",
     429: "Too many requests; try again later",
+    503: "Not available now; try again after Retry-After seconds",
 }
 
 

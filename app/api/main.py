@@ -15,6 +15,7 @@ from app.api.capacity import Pool
 from app.api.console_auth import SessionPolicy
 from app.api.deps import CurrentAdmin
 from app.api.frontend import mount_static
+from app.api.jobs import ReportQueue
 from app.api.limits import BodyLimitMiddleware
 from app.api.ratelimit_store import shared_limits
 from app.api.routes import (
@@ -22,6 +23,7 @@ from app.api.routes import (
     clips,
     console,
     exports,
+    jobs,
     join,
     pages,
     participants,
@@ -37,7 +39,7 @@ from app.render import ClipCache
 from app.study.protocol import Protocol
 from app.study.stages import ANSWER_MODELS
 
-ROUTERS = (steps, join, protocols, studies, participants, exports, analysis, clips, pages,
+ROUTERS = (steps, join, protocols, studies, participants, exports, analysis, jobs, clips, pages,
            console)
 
 
@@ -57,8 +59,9 @@ def create_app(database_url: str, admin_token: str,
     settings = settings or get_settings()
     engine = Pool.of(settings).engine(database_url)
     app.state.engine = engine
-    app.state.database_url = database_url  # for the report process (app.api.report_jobs)
     app.state.session_factory = session_factory(engine)
+    app.state.reports = ReportQueue(database_url, app.state.session_factory)
+    app.router.add_event_handler("shutdown", app.state.reports.stop)
     app.state.admin_token = admin_token
     app.state.limits = shared_limits(settings.signin_per_minute,
                                      settings.join_per_address_per_hour,

@@ -1,106 +1,120 @@
-"""Reports computed outside the server processes that serve participants.
+"""What a report job computes: each kind of job, its file, and the steps it reports.
 
-The analysis needs the statistics and plotting libraries (pingouin, statsmodels, matplotlib,
-seaborn: ~70 MB and seconds of work per report). Imported by a server process they would sit
-in every worker for its whole life, and a report computed in a worker would hold its
-interpreter while participants wait. Here a report runs in a child process of its own (one
-per server process, started with ``spawn`` at the first report so it shares nothing with
-the worker), which opens the database by URL, computes, and sends the finished bytes back;
-only that child ever imports those libraries. ``prestart`` (at a worker's warm-up) starts it
-and has it import them at once, in the background, so the first report does not wait seconds
-for the imports.
+These functions run in the report process (``app.api.report_runner``), the one process per host
+that imports the statistics and plotting libraries (pingouin, statsmodels, matplotlib, seaborn)
+and pandas: a server process only names the kinds (``KINDS``) and queues jobs.
 """
 
 from __future__ import annotations
 
 import base64
 import io
+import json
 import tempfile
-import threading
 import zipfile
-from concurrent.futures import ProcessPoolExecutor
-from functools import lru_cache
-from multiprocessing import get_context
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sqlalchemy.orm import Session, sessionmaker
+from sqlalchemy.orm import Session
 
+from app.analysis.catalogue import EXPORT_NAMES, PRIVATE_EXPORT
 from app.analysis.inclusion import Inclusion
 
-_lock = threading.Lock()
-_pool: ProcessPoolExecutor | None = None
+#: Called with how far the job is (0..1) and what it does now.
+Progress = Callable[[float, str], None]
 
 
-def _executor() -> ProcessPoolExecutor:
-    global _pool
-    with _lock:
-        if _pool is None:
-            _pool = ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn"))
-        return _pool
+@dataclass(frozen=True)
+class Kind:
+    """A kind of job: the file it makes (``{study}`` is the study's id) and its media type."""
+
+    filename: str
+    media_type: str
+    description: str
 
 
-def prestart() -> None:
-    """Start the report process now and let it import the analysis (the call returns at once)."""
-    _executor().submit(_import_analysis)
+KINDS: dict[str, Kind] = {
+    "analysis": Kind("study{study}_analysis.json", "application/json",
+                     "the analysis as data, with the HTML fragment the console shows"),
+    "report.html": Kind("study{study}_report.html", "text/html; charset=utf-8",
+                        "the report as one HTML page"),
+    "report.zip": Kind("study{study}_report.zip", "application/zip",
+                       "report.md with its figures, report.html, analysis.json and the result "
+                       "tables"),
+    "exports.zip": Kind("study{study}_exports.zip", "application/zip",
+                        "every export and the codebook"),
+}
 
 
-def run(job: str, database_url: str, study_id: int, who: Inclusion, posthoc: str) -> Any:
-    """``job`` (a function of this module) for one study, in the report process."""
-    if job not in JOBS:
-        raise ValueError(f"no report job {job!r}")
-    return _executor().submit(_in_child, job, database_url, study_id, who, posthoc).result()
+def compute(session: Session, kind: str, study_id: int, params: dict[str, Any],
+            progress: Progress) -> bytes:
+    """The file of one job (``params`` as the routes store them: ``app.api.jobs.job_params``)."""
+    from app.api.service import get_study
+
+    study = get_study(session, study_id)
+    who = Inclusion(include_withdrawn=bool(params.get("include_withdrawn")),
+                    include_test=bool(params.get("include_test")))
+    if kind == "exports.zip":
+        return _exports_zip(session, study, who, bool(params.get("include_private")), progress)
+    if kind not in KINDS:
+        raise ValueError(f"no report job {kind!r}")
+    from app.api import console_service
+
+    progress(0.05, "reading the study's data and computing the statistics")
+    result, scores, title = console_service.analysis(session, study, who, params["posthoc"])
+    progress(0.6, "drawing the figures")
+    from app.analysis.report import figures, report_html, report_html_body, write_report
+
+    if kind == "report.zip":
+        return _report_zip(write_report, result, scores, title, study.id, progress)
+    images = figures(result, scores)
+    progress(0.9, "writing the report")
+    if kind == "report.html":
+        return report_html(result, images, title).encode()
+    inline = {k: "data:image/png;base64," + base64.b64encode(v).decode()
+              for k, v in images.items()}
+    return json.dumps({"title": title, "analysis": result.to_dict(),
+                       "html": report_html_body(result, inline, title)}).encode()
 
 
-# -- in the report process ------------------------------------------------------------------
-
-@lru_cache(maxsize=4)
-def _sessions(database_url: str) -> sessionmaker[Session]:
-    from app.db.engine import make_engine, session_factory
-
-    return session_factory(make_engine(database_url, pool_size=1, max_overflow=1))
-
-
-def _import_analysis() -> None:
+def import_libraries() -> None:
+    """Import what a report needs now, so that the first report does not wait for it."""
     import app.analysis.pipeline  # noqa: F401
     import app.analysis.report  # noqa: F401
 
 
-def _in_child(job: str, database_url: str, study_id: int, who: Inclusion,
-              posthoc: str) -> Any:
-    from app.api import console_service
-    from app.api.service import get_study
-
-    with _sessions(database_url)() as session:
-        study = get_study(session, study_id)
-        result, scores, title = console_service.analysis(session, study, who, posthoc)
-    return JOBS[job](result, scores, title, study_id)
-
-
-def _analysis(result: Any, scores: Any, title: str, study_id: int) -> dict[str, Any]:
-    from app.analysis.report import figures, report_html_body
-
-    images = {k: "data:image/png;base64," + base64.b64encode(v).decode()
-              for k, v in figures(result, scores).items()}
-    return {"title": title, "analysis": result.to_dict(),
-            "html": report_html_body(result, images, title)}
-
-
-def _page(result: Any, scores: Any, title: str, study_id: int) -> str:
-    from app.analysis.report import figures, report_html
-
-    return report_html(result, figures(result, scores), title)
-
-
-def _archive(result: Any, scores: Any, title: str, study_id: int) -> bytes:
-    from app.analysis.report import write_report
-
+def _report_zip(write_report: Callable[..., list[str]], result: Any, scores: Any, title: str,
+                study_id: int, progress: Progress) -> bytes:
     buffer = io.BytesIO()
     with tempfile.TemporaryDirectory() as tmp, zipfile.ZipFile(buffer, "w",
                                                                zipfile.ZIP_DEFLATED) as archive:
-        for path in write_report(result, scores, tmp, title=title):
+        paths = write_report(result, scores, tmp, title=title)
+        progress(0.9, "packing the archive")
+        for path in paths:
             archive.write(path, f"study{study_id}_report/{Path(path).relative_to(tmp)}")
     return buffer.getvalue()
 
 
-JOBS = {"analysis": _analysis, "page": _page, "archive": _archive}
+def _exports_zip(session: Session, study: Any, who: Inclusion, include_private: bool,
+                 progress: Progress) -> bytes:
+    """Every research export and the codebook (and the private table if asked) in one ZIP."""
+    from app.analysis.exports import to_csv
+    from app.analysis.private import private_participants
+    from app.api.console_service import exports
+
+    export = exports(session, study, who)
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
+        for i, name in enumerate(EXPORT_NAMES):
+            progress(0.05 + 0.85 * i / len(EXPORT_NAMES), f"table {name}")
+            archive.writestr(f"study{study.id}/{name}.csv", export.csv(name))
+        progress(0.9, "codebook and provenance")
+        archive.writestr(f"study{study.id}/codebook.md", export.codebook_markdown())
+        archive.writestr(f"study{study.id}/provenance.json",
+                         json.dumps(export.provenance, indent=2) + "\n")
+        if include_private:
+            archive.writestr(f"study{study.id}/{PRIVATE_EXPORT}.csv",
+                             to_csv(private_participants(export)))
+    return buffer.getvalue()

@@ -7,6 +7,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
+from app.analysis.options import DEFAULT_POSTHOC, POSTHOC_METHODS
+from app.api.report_jobs import KINDS
 from app.db.models import Participant
 from app.study.text import text
 
@@ -193,3 +195,30 @@ class StudyProgress(BaseModel):
 
 class SignIn(_Body):
     token: AdminToken
+
+
+class JobCreate(_Body):
+    kind: Literal[tuple(KINDS)] = Field(description="; ".join(
+        f"{name}: {kind.description}" for name, kind in KINDS.items()))
+    include_withdrawn: bool = Field(False, description="include withdrawn participants")
+    include_test: bool = Field(False, description="include test participants")
+    posthoc: Literal[POSTHOC_METHODS] = Field(DEFAULT_POSTHOC, description=(
+        "the pairwise comparisons after a significant effect (reports only)"))
+    include_private: bool = Field(False, description="exports.zip: add the private table of "
+                                                     "external IDs (left out by default)")
+
+
+class JobPublic(BaseModel):
+    id: int
+    study_id: int
+    kind: str
+    status: Literal["queued", "running", "done", "failed"]
+    progress: float = Field(description="how far the job is, from 0 to 1")
+    message: str = Field(description="what the job does now")
+    error: str | None = Field(description="why it failed (status failed)")
+    params: dict[str, Any]
+    created_at: str
+    finished_at: str | None
+    filename: str
+    media_type: str
+    result_url: str | None = Field(description="where its file is, once it is done")

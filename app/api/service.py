@@ -17,7 +17,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.afs.streams import participant_seed
-from app.analysis.exports import seconds_between
+from app.analysis.catalogue import seconds_between
 from app.api import protocol_service
 from app.api.runtime import Runtime, iso, now
 from app.api.schemas import EXTERNAL_ID_LENGTH

@@ -17,6 +17,7 @@ from sqlalchemy import (
     Float,
     ForeignKey,
     Integer,
+    LargeBinary,
     String,
     Text,
     UniqueConstraint,
@@ -222,3 +223,29 @@ class RateLimitCount(Base):
     key: Mapped[str] = mapped_column(String(200), primary_key=True)
     window_start: Mapped[int] = mapped_column(BigInteger, primary_key=True)  # epoch seconds
     hits: Mapped[int] = mapped_column(Integer)
+
+
+class ReportJob(Base):
+    """A report or large export to compute, claimed by a report process on any host
+    (``app.api.report_runner``); its progress and its finished file are kept here, so every
+    server process of every host can say how far it is and hand it out."""
+
+    __tablename__ = "report_jobs"
+    __table_args__ = {"sqlite_autoincrement": True}  # a job's number is never given again
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    study_id: Mapped[int] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"),
+                                          index=True)
+    kind: Mapped[str] = mapped_column(String(20))
+    params: Mapped[dict[str, Any]]
+    status: Mapped[str] = mapped_column(String(10), index=True)  # queued running done failed
+    progress: Mapped[float] = mapped_column(Float, default=0.0)
+    message: Mapped[str] = mapped_column(String(200), default="")
+    error: Mapped[str | None] = mapped_column(Text)
+    result: Mapped[bytes | None] = mapped_column(LargeBinary, deferred=True)
+    claimed_by: Mapped[str | None] = mapped_column(String(200))  # host:pid of the process
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+    # Written by the running process every few seconds: a job whose process died goes back to
+    # the queue once this is old (app.db.jobs.claim_next).
+    heartbeat_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))

@@ -15,12 +15,14 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Hashable, Sequence
 from dataclasses import asdict, dataclass
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
-from PIL import ImageDraw
 
 from app.afs.domains.base import TabularMDP
+
+if TYPE_CHECKING:  # the renderers draw; a server process that serves clips imports no PIL
+    from PIL import ImageDraw
 
 #: Bumped whenever a renderer draws differently, so cached clips of an older look are not served.
 RENDERER_VERSION = "2"

@@ -12,7 +12,6 @@ from __future__ import annotations
 import io
 
 import numpy as np
-from PIL import Image
 
 from app.render.base import Frames, RenderSettings
 
@@ -42,6 +41,8 @@ def encode(frames: Frames, settings: RenderSettings) -> bytes:
     for f in stack:
         if f.ndim != 3 or f.shape[2] != 3 or f.dtype != np.uint8 or f.shape != stack[0].shape:
             raise ValueError(f"frames must be uint8 RGB of one size, got {f.shape} {f.dtype}")
+    from PIL import Image  # here: a server process only names the media type
+
     images = [Image.fromarray(f) for f in stack]
     buffer = io.BytesIO()
     if len(images) == 1:
@@ -59,6 +60,8 @@ def encode(frames: Frames, settings: RenderSettings) -> bytes:
 
 def decode(data: bytes) -> Frames:
     """The RGB frames and display times of a WebP clip (one frame for a still)."""
+    from PIL import Image
+
     images, durations = [], []
     with Image.open(io.BytesIO(data)) as picture:
         for index in range(getattr(picture, "n_frames", 1)):

@@ -17,9 +17,8 @@ from urllib.parse import quote, unquote, urlsplit
 from fastapi import APIRouter, HTTPException, Query, Request, status
 from fastapi.responses import HTMLResponse, RedirectResponse, Response
 
-from app.analysis.exports import EXPORT_NAMES
+from app.analysis.catalogue import EXPORT_NAMES, PRIVATE_EXPORT
 from app.analysis.options import DEFAULT_POSTHOC, POSTHOC_METHODS
-from app.analysis.private import PRIVATE_EXPORT
 from app.api import console_auth, console_service, protocol_service, service
 from app.api.deps import (
     ADMIN_COOKIE,

@@ -2,26 +2,27 @@
 
 Withdrawn and test participants are left out unless ``include_withdrawn`` / ``include_test``;
 the private table of external IDs (``participants_private.csv``) joins the ZIP only with
-``include_private``.
+``include_private``. One table is made by the server process that answers (pandas loads in
+it at the first); the ZIP of all of them is a job of the host's report process
+(``app.api.report_jobs``), which the console starts through ``routes/jobs.py`` to show its
+progress.
 """
 
 from __future__ import annotations
 
-import io
-import json
-import zipfile
 from typing import Annotated
 
-from fastapi import APIRouter, Path, Query
+from fastapi import APIRouter, Path, Query, Request
 from fastapi.responses import Response
 
-from app.analysis.exports import EXPORT_NAMES, to_csv
-from app.analysis.private import PRIVATE_EXPORT, private_participants
+from app.analysis.catalogue import EXPORT_NAMES, PRIVATE_EXPORT
 from app.api import console_service
 from app.api.deps import CurrentAdmin, SessionDep, StudyDep
 from app.api.errors import responses
 from app.api.files import attachment, file_response
+from app.api.jobs import job_params, wait_for
 from app.api.params import InclusionDep
+from app.api.report_jobs import KINDS
 
 router = APIRouter(prefix="/api/studies/{study_id}", tags=["experimenter"],
                    dependencies=[CurrentAdmin], responses=responses(401, 403, 404, 422))
@@ -45,21 +46,14 @@ def export_codebook_markdown(study: StudyDep, db: SessionDep, who: InclusionDep)
 
 
 @router.get("/exports.zip", response_class=Response,
-            responses=file_response("application/zip", "every export and the codebook"))
-def export_all(study: StudyDep, db: SessionDep, who: InclusionDep,
+            responses={**responses(409, 503), **file_response(
+                "application/zip", KINDS["exports.zip"].description)})
+def export_all(study: StudyDep, db: SessionDep, request: Request, who: InclusionDep,
                include_private: Annotated[bool, Query(
                    description=f"add {PRIVATE_EXPORT}.csv (external IDs; left out by "
                                "default)")] = False) -> Response:
-    """Every research export and the codebook in one ZIP file."""
-    export = console_service.exports(db, study, who)
-    buffer = io.BytesIO()
-    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
-        for name in EXPORT_NAMES:
-            archive.writestr(f"study{study.id}/{name}.csv", export.csv(name))
-        archive.writestr(f"study{study.id}/codebook.md", export.codebook_markdown())
-        archive.writestr(f"study{study.id}/provenance.json",
-                         json.dumps(export.provenance, indent=2) + "\n")
-        if include_private:
-            archive.writestr(f"study{study.id}/{PRIVATE_EXPORT}.csv",
-                             to_csv(private_participants(export)))
-    return attachment(buffer.getvalue(), f"study{study.id}_exports.zip", "application/zip")
+    """Every research export and the codebook in one ZIP file (made by the report process)."""
+    content = wait_for(request, db, study, "exports.zip",
+                       job_params(who, include_private=include_private))
+    return attachment(content, KINDS["exports.zip"].filename.format(study=study.id),
+                      "application/zip")
