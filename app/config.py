@@ -82,6 +82,10 @@ class Settings(BaseSettings):
     clip_width: int = Field(default=640, ge=16, le=4096)
     clip_height: int = Field(default=480, ge=16, le=4096)
     clip_move_frames: int = Field(default=11, ge=1, le=50)
+    # Where the participant pages load the clips from instead of this server: an object store
+    # or a CDN holding what ``afs-study render --publish`` wrote (README, "Clips from an object
+    # store or a CDN"); unset, the server serves them itself.
+    clip_base_url: str = Field(default="", pattern=r"^(https?://[^\s?#]+|/[^\s?#]*)?$")
 
     def clip_options(self) -> dict[str, int]:
         """The clip settings as ``RenderSettings`` fields (for ``render_settings``)."""

@@ -74,7 +74,8 @@ def create_app(database_url: str, admin_token: str,
                                 protocol_dir=protocol_dir or settings.protocol_dir,
                                 study_cache_size=settings.study_cache_size,
                                 model_cache_size=settings.model_cache_size,
-                                clip_options=settings.clip_options())
+                                clip_options=settings.clip_options(),
+                                clip_base_url=settings.clip_base_url)
     memo.resize("domains", settings.domain_cache_size)
     memo.resize("participants", settings.participant_cache_size)
     for module in ROUTERS:

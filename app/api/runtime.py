@@ -17,6 +17,7 @@ from app.afs.memo import LRUCache
 from app.afs.nse_model import ModelCache
 from app.db.models import Participant, Study
 from app.render import ClipCache, ClipIndex, study_render_settings
+from app.render.publish import clip_url
 from app.study.context import ClipLink, ClipLinks, Picture, SessionContext
 from app.study.protocol import Protocol, protocol_from_dict
 from app.study.wording import board_words
@@ -59,6 +60,8 @@ class Runtime:
     model_cache_size: int = 256
     #: The clips' RenderSettings fields (AFS_CLIP_*), as ``afs-study render`` drew them.
     clip_options: dict[str, int] = field(default_factory=dict)
+    #: Where the published clips are (AFS_CLIP_BASE_URL); empty: this server serves them.
+    clip_base_url: str = ""
     #: Held only while a request holds the lock: at most one entry per request in flight.
     _locks: weakref.WeakValueDictionary[str, ParticipantLock] = field(
         default_factory=weakref.WeakValueDictionary)
@@ -85,8 +88,8 @@ class Runtime:
                     cache = ModelCache(self.model_cache_size)
                     self._models.put(key, cache)
                 index = self._clip_index(protocol, mdp)
-                entry = (SessionContext(protocol, mdp, cache, clip_links(study.id, mdp, index)),
-                         index)
+                links = clip_links(study.id, mdp, index, self.clip_base_url)
+                entry = (SessionContext(protocol, mdp, cache, links), index)
                 self._studies.put(study.id, entry)
             return entry
 
@@ -97,7 +100,8 @@ class Runtime:
             return None
         return self.clip_cache.index(
             mdp, study_render_settings(mdp, protocol.queries.highlight_side_effects,
-                                       board_words(protocol.language), **self.clip_options))
+                                       board_words(protocol.language), **self.clip_options),
+            published=bool(self.clip_base_url))
 
     def clip_index(self, study: Study) -> ClipIndex | None:
         """The pictures ``study`` may serve (``app.api.routes.clips``)."""
@@ -127,13 +131,16 @@ class Runtime:
         return f"{self.base_url}/join/{study.code}?{parameter}=..."
 
 
-def clip_links(study_id: int, mdp: TabularMDP, index: ClipIndex | None) -> ClipLinks:
-    """The addresses of a study's pictures, as the step machine gets them (plain data)."""
+def clip_links(study_id: int, mdp: TabularMDP, index: ClipIndex | None,
+               base_url: str = "") -> ClipLinks:
+    """The addresses of a study's pictures, as the step machine gets them (plain data): in the
+    object store at ``base_url`` those published there, on this server the others."""
     if index is None:
         return ClipLinks()
 
     def url(name: str) -> str:
-        return f"/clips/{study_id}/{name}"
+        return (base_url and clip_url(base_url, index.published, name)) \
+            or f"/clips/{study_id}/{name}"
 
     steps = {(s, mdp.action_index(a), n): ClipLink(url(c.name), c.duration_ms, url(c.still))
              for (s, a, n), c in index.outcomes.items()}

@@ -213,6 +213,13 @@ class ClipIndex:
     stills: Mapping[int, str]
     tutorial: tuple[TutorialClip, ...] = ()
     _names: frozenset[str] = field(default=frozenset(), repr=False, compare=False)
+    #: clip name -> its file in the object store (``app.render.publish``; empty if unpublished).
+    published: Mapping[str, str] = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def names(self) -> frozenset[str]:
+        """Every picture's file name."""
+        return self._names
 
     def move(self, state: int, action: str, next_state: int | None = None) -> ClipInfo | None:
         """The clip of ``action`` (a name) in ``state``, to ``next_state`` if given."""
@@ -288,17 +295,24 @@ class ClipCache:
         path = self.path_of(name)
         return path if path.is_file() else None
 
-    def index(self, mdp: TabularMDP, settings: RenderSettings | None = None
-              ) -> ClipIndex | None:
-        """Every picture a study of ``mdp`` can show, if all of them are on disk, else None.
+    def index(self, mdp: TabularMDP, settings: RenderSettings | None = None,
+              published: bool = False) -> ClipIndex | None:
+        """Every picture a study of ``mdp`` can show, if all of them are on disk (or, with
+        ``published``, in the object store), else None.
 
-        Reads one folder listing; never renders. Pass the study's render settings (e.g.
+        Reads one folder listing (and the scene's ``published.json``, ``app.render.publish``);
+        never renders. Pass the study's render settings (e.g.
         ``RenderSettings(highlight_side_effects=True)``): they are part of every name.
         """
         namer = self.namer(mdp, settings)
         folder = self.root / namer.scene
+        from app.render.publish import published_names  # it builds on this module
+
+        store = published_names(self, namer.scene)
         try:
-            present = set(os.listdir(folder))
+            # A picture published to the object store counts as there when the pages load it
+            # from the store: such a host needs only the scene's manifest, not the files.
+            present = set(os.listdir(folder)) | (set(store) if published else set())
         except OSError:
             return None
         cls, names = renderer_class(mdp), mdp.action_names
@@ -328,7 +342,8 @@ class ClipCache:
         if not needed <= present:
             return None
         return ClipIndex(namer.scene, MEDIA_TYPE, settings.width, settings.height, moves,
-                         outcomes, stills, tuple(tutorial), frozenset(needed))
+                         outcomes, stills, tuple(tutorial), frozenset(needed),
+                         {name: store[name] for name in needed if name in store})
 
     # -- writing (pre-rendering only) -------------------------------------------------------
     def missing(self, mdp: TabularMDP, requests: Iterable[ClipRequest],

@@ -42,6 +42,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="mark collisions / NSEs in red (off by default: a colour cue "
                              "tells participants the answer)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--publish", default=None, metavar="DIR",
+                        help="also copy every picture into DIR named by the hash of its bytes, "
+                             "to copy to the object store or CDN of AFS_CLIP_BASE_URL")
     parser.set_defaults(run=run)
 
 
@@ -84,4 +87,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"index of {len(index.outcomes)} clips, {len(index.stills)} stills and "
           f"{len(index.tutorial)} tutorial pictures built in "
           f"{(time.perf_counter() - start) * 1000:.0f} ms")
+    if args.publish:
+        from app.render.publish import publish
+
+        files = publish(ClipCache(cache_dir), index, args.publish)
+        print(f"{len(set(files.values()))} files in {args.publish} for {len(files)} pictures: "
+              f"copy them to the store of AFS_CLIP_BASE_URL (and {cache_dir} to every host)")
     return 0

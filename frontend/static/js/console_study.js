@@ -4,6 +4,7 @@ import { el } from "./dom.js";
 import {
   ago, api, copy, duration, errorText, pageData, poll, statusActions, toast,
 } from "./console.js";
+import { download, jobBar, jobOptions, runJob } from "./console_jobs.js";
 
 const data = pageData();
 const id = data.study_id;
@@ -53,9 +54,24 @@ function withOptions(url) {
   }
   return params.size ? `${url}?${params}` : url;
 }
+// The ZIP of every export is a job of the report process: its link starts it and shows how far
+// it is, then downloads it.
+const zipBar = jobBar();
+async function exportZip(event) {
+  event.preventDefault();
+  try {
+    download(await runJob(id, { kind: "exports.zip", ...jobOptions(withOptions("").slice(1)) },
+                          zipBar));
+  } catch (err) {
+    toast(`The export failed: ${errorText(err)}`, true);
+  }
+}
 function renderExports() {
-  document.getElementById("exports").replaceChildren(...data.exports.map((x) =>
-    el("li", {}, el("a", { href: withOptions(x.url), download: "", dataset: { export: x.name } }, x.name))));
+  document.getElementById("exports").replaceChildren(...data.exports.map((x) => {
+    const zip = x.url.endsWith("/exports.zip");
+    return el("li", {}, el("a", { href: withOptions(x.url), download: "", dataset: { export: x.name },
+                                  onclick: zip ? exportZip : null }, x.name), zip ? zipBar : null);
+  }));
   document.getElementById("private-export").href = withOptions(data.private_export);
   const report = `/console/studies/${id}/report`;
   document.getElementById("report-link").href = withOptions(report);
