@@ -7,6 +7,7 @@ or several (``--workers``, PostgreSQL only) run the same app. Directly:
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import gc
 import logging
@@ -51,6 +52,14 @@ def warm_up(app: FastAPI) -> None:
     app.state.reports.ensure_runner()  # its libraries load before the first report asks
     gc.collect()
     gc.freeze()
+    _trim_heap()
+
+
+def _trim_heap() -> None:
+    """Hand the heap's free pages back to the system (glibc keeps them after the imports and
+    the loads above freed their temporaries: ~5 MB of a worker's resident memory)."""
+    with contextlib.suppress(OSError, AttributeError):  # not glibc: nothing to trim so
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
 
 
 def _die_with_supervisor() -> None:

@@ -40,7 +40,6 @@ from collections.abc import Callable, Hashable
 from typing import Any
 
 import numpy as np
-from PIL import Image, ImageDraw
 
 from app.afs.domains.base import TabularMDP
 from app.render.arm import Arm
@@ -376,6 +375,8 @@ class DeliveryScene(FrameChecks, Renderer):
         start = np.array(self.mdp.state_info[step.state]["cell"], dtype=float)
         end = start + np.array(self.motion.direction(step), dtype=float)
         a, b = start + 0.15 * (end - start), start + 0.85 * (end - start)
+        from PIL import Image, ImageDraw
+
         canvas = Image.fromarray(image)
         size = max(2.0, min(self.settings.width, self.settings.height) / 95)
         draw_dotted_arrow(ImageDraw.Draw(canvas), self.cell_pixel(a), self.cell_pixel(b),

@@ -14,12 +14,15 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from PIL import Image, ImageDraw, ImageFont
 
 from app.render.bullet import pybullet_data
 from app.render.props import Colour, Prop, Workshop, rgb255
+
+if TYPE_CHECKING:  # PIL loads where a picture is drawn, not where clips are indexed
+    from PIL import Image
 
 TOY_MESH = "teddy2_VHACD_CHs.obj"
 OBJECT_HEIGHT = {"toy": 0.056, "box": 0.046}
@@ -155,6 +158,8 @@ class Looks:
         their lines along ``reading`` (world X, Y) and ``stretch`` times as tall as wide (so
         that they look upright to a camera that sees the table foreshortened)."""
         texels = 2048
+        from PIL import Image, ImageDraw
+
         image = Image.new("RGB", (texels, round(texels * half_y / half_x)), rgb255(RGBA["table"]))
         draw = ImageDraw.Draw(image)
         per_metre = image.width / (2 * half_x)
@@ -204,6 +209,8 @@ class Looks:
 def _print(image: Image.Image, text: str, at: tuple[float, float],
            reading: tuple[float, float], height: int, stretch: float) -> None:
     """Print ``text`` in the tape's colour centred at pixel ``at`` of the table's picture."""
+    from PIL import Image, ImageDraw, ImageFont
+
     font = ImageFont.load_default(size=height)
     left, top, right, bottom = font.getbbox(text)
     label = Image.new("L", (right - left + 8, bottom - top + 8), 0)

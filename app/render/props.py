@@ -12,12 +12,14 @@ import math
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from PIL import Image
 
 from app.render.bullet import p
+
+if TYPE_CHECKING:  # PIL loads where a picture is drawn, not where clips are indexed
+    from PIL import Image
 
 Colour = tuple[float, float, float, float]
 #: Where parked bodies wait, far below the table and out of every camera's sight.
@@ -127,6 +129,8 @@ class Workshop:
 
     def texture(self, image: Image.Image | np.ndarray) -> int:
         """Load a picture as a texture of this client."""
+        from PIL import Image
+
         picture = image if isinstance(image, Image.Image) else Image.fromarray(image)
         path = self._file(".png")
         picture.convert("RGB").save(path)

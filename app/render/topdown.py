@@ -17,15 +17,17 @@ as large as fit, so every clip of a study has one size.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from PIL import Image, ImageDraw
 
 from app.afs.domains.base import TabularMDP
 from app.afs.domains.grid import GRID_DOMAINS, MOVE_NAMES, MOVES
 from app.afs.labels import Label
 from app.render.base import Renderer, RenderSettings, Step, draw_dotted_arrow, smoothstep
+
+if TYPE_CHECKING:  # PIL loads where a picture is drawn, not where clips are indexed
+    from PIL import Image, ImageDraw
 
 COLOURS = {
     "wall": (62, 64, 74), "floor": (236, 234, 226), "grid": (205, 202, 192),
@@ -76,6 +78,8 @@ class GridRenderer(Renderer):
 
     # -- the map ----------------------------------------------------------------------------
     def _draw_map(self) -> Image.Image:
+        from PIL import Image, ImageDraw
+
         image = Image.new("RGB", self._size, COLOURS["background"])
         draw = ImageDraw.Draw(image)
         for y, row in enumerate(self._rows):
@@ -133,6 +137,8 @@ class GridRenderer(Renderer):
     def _hazard_tile(self) -> Image.Image:
         """A cell of yellow and dark diagonal stripes."""
         size = self._px
+        from PIL import Image, ImageDraw
+
         tile = Image.new("RGB", (size, size), COLOURS["hazard"])
         draw = ImageDraw.Draw(tile)
         step = max(3.0, size / 3)
@@ -181,6 +187,8 @@ class GridRenderer(Renderer):
                arrow: np.ndarray | None = None, origin: np.ndarray | None = None,
                nse: bool = False, lift: bool = False, t: float = 0.0) -> np.ndarray:
         image = self._background.copy()
+        from PIL import ImageDraw
+
         draw = ImageDraw.Draw(image)
         px = self._px
         carrying_box = self.mdp.name == "push" and info.get("box")

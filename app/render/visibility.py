@@ -15,7 +15,6 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
-from PIL import Image, ImageDraw
 
 from app.render.base import Step
 from app.render.delivery import DeliveryScene
@@ -58,6 +57,8 @@ def cell_mask(scene: DeliveryScene, cell: tuple[int, int]) -> np.ndarray:
 def _mask(scene: DeliveryScene, world_corners: np.ndarray) -> np.ndarray:
     camera = scene.camera
     corners = camera.pixels(world_corners)
+    from PIL import Image, ImageDraw
+
     mask = Image.new("L", (camera.width, camera.height), 0)
     ImageDraw.Draw(mask).polygon([tuple(map(float, c)) for c in corners], fill=1)
     return np.asarray(mask, dtype=bool)
