@@ -41,7 +41,9 @@ def _admin_routes(study: int, participant: int) -> list[tuple[str, str, dict | N
               ("delete", f"{base}/participants/{participant}", None),
               ("get", f"{base}/exports.zip", None), ("get", f"{base}/export/codebook.md", None),
               ("get", f"{base}/analysis", None), ("get", f"{base}/report.html", None),
-              ("get", f"{base}/report.zip", None)]
+              ("get", f"{base}/report.zip", None),
+              ("post", f"{base}/jobs", {"kind": "exports.zip"}), ("get", "/api/jobs/1", None),
+              ("get", "/api/jobs/1/result", None)]
     routes += [("get", f"{base}/export/{name}.csv", None)
                for name in (*EXPORT_NAMES, "participants_private")]
     routes += [("get", "/api/protocols/vase_pilot", None), ("post", "/api/protocols", {}),

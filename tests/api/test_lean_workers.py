@@ -1,33 +1,70 @@
-"""A server process never imports the statistics and plotting libraries: only the report
-process does (``app.api.report_jobs``)."""
+"""A server process, as uvicorn starts one, imports no library that only reports, exports,
+migrations or rendering need (those load where they are used: the report process, ``afs-study
+migrate``, ``afs-study render``), and an idle one stays small."""
 
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
+import pytest
+
 from tests.server import ROOT
 
-HEAVY = ("matplotlib", "pingouin", "statsmodels", "seaborn")
+#: Only the report process imports these (app.api.report_jobs) ...
+HEAVY = ("matplotlib", "pingouin", "statsmodels", "seaborn", "pandas")
+#: ... and these only migrations (alembic, with mako and pygments) and drawing (PIL, pybullet).
+ELSEWHERE = ("alembic", "mako", "pygments", "PIL", "pybullet")
+#: Resident memory of an idle worker after warm-up. Measured on Linux, Python 3.11: 196 MB on
+#: SQLite, 209 MB on PostgreSQL with the demo study (258 MB before these libraries were kept
+#: out, of which pandas ~31, alembic/mako/pygments ~10, PIL ~8).
+IDLE_RSS_MB = 215
+
+_SETUP = """
+import sys
+from app.api.runtime import Runtime
+from app.api.service import create_study
+from app.db.engine import make_engine, run_migrations, session_factory
+run_migrations(sys.argv[1])
+with session_factory(make_engine(sys.argv[1]))() as session:
+    create_study(session, Runtime(), "vase_pilot")
+"""
 
 _WORKER = """
 import json, sys
-from app.api.asgi import warm_up
-from app.api.main import create_app
-from app.db.engine import run_migrations
-url = sys.argv[1]
-run_migrations(url)
-app = create_app(url, "x" * 40)
-warm_up(app)
-print(json.dumps(sorted({m.split(".")[0] for m in sys.modules})))
+from app.api.asgi import app_from_settings
+app = app_from_settings()  # what each uvicorn worker calls
+rss = [int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmRSS:")]
+print(json.dumps({"modules": sorted({m.split(".")[0] for m in sys.modules}),
+                  "rss_kb": rss[0] if rss else None}))
+app.state.reports.stop()
 """
 
 
-def test_a_warmed_worker_has_no_plotting_or_statistics_library(tmp_path):
-    url = f"sqlite:///{tmp_path / 'lean.db'}"
-    out = subprocess.run([sys.executable, "-c", _WORKER, url], cwd=ROOT, check=True,
+@pytest.fixture(scope="module")
+def worker(tmp_path_factory) -> dict:
+    folder = tmp_path_factory.mktemp("lean")
+    url = f"sqlite:///{folder / 'lean.db'}"
+    subprocess.run([sys.executable, "-c", _SETUP, url], cwd=ROOT, check=True)
+    env = {**os.environ, "AFS_DATABASE_URL": url, "AFS_ADMIN_TOKEN": "x" * 40,
+           "AFS_DATA_DIR": str(folder)}
+    out = subprocess.run([sys.executable, "-c", _WORKER], cwd=ROOT, check=True, env=env,
                          capture_output=True, text=True).stdout
-    loaded = set(json.loads(out.strip().splitlines()[-1]))
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def test_a_warmed_worker_has_no_plotting_statistics_or_table_library(worker):
+    loaded = set(worker["modules"])
     assert "sklearn" in loaded  # the engine is there
     assert not loaded & set(HEAVY), loaded & set(HEAVY)
+
+
+def test_a_warmed_worker_has_no_migration_or_drawing_library(worker):
+    loaded = set(worker["modules"])
+    assert not loaded & set(ELSEWHERE), loaded & set(ELSEWHERE)
+
+
+def test_an_idle_worker_stays_small(worker):
+    assert worker["rss_kb"] / 1024 < IDLE_RSS_MB, worker["rss_kb"] / 1024
