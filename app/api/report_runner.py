@@ -27,6 +27,8 @@ log = logging.getLogger("afs_study.reports")
 
 #: Seconds between two looks at the job table when nothing is waiting.
 POLL_SECONDS = 0.3
+#: Seconds between two removals of the jobs finished more than a day ago.
+CLEAN_SECONDS = 600.0
 #: Seconds between two heartbeats of a running job (``app.db.jobs.STALE_AFTER`` is 60).
 BEAT_SECONDS = 5.0
 
@@ -71,10 +73,15 @@ def main(argv: list[str]) -> int:
     worker = f"{socket.gethostname()}:{os.getpid()}"
     report_jobs.import_libraries()
     log.info("report process %s ready", worker)
+    cleaned = 0.0
     while True:
         try:
-            if not _run_next(sessions, worker):
-                time.sleep(POLL_SECONDS)
+            if _run_next(sessions, worker):
+                continue
+            if time.monotonic() - cleaned > CLEAN_SECONDS:
+                _delete_old_jobs(sessions)
+                cleaned = time.monotonic()
+            time.sleep(POLL_SECONDS)
         except Exception as exc:  # the database is away: wait, then look again
             log.warning("report process: %s", type(exc).__name__)
             time.sleep(2.0)
@@ -88,7 +95,6 @@ def _run_next(sessions, worker: str) -> bool:  # noqa: ANN001 (sessionmaker, imp
     with sessions() as session:
         job = jobs.claim_next(session, worker=worker)
         if job is None:
-            jobs.delete_old_jobs(session)
             return False
         job_id, kind, study_id, params = job.id, job.kind, job.study_id, dict(job.params)
     log.info("report job %d (%s) for study %d", job_id, kind, study_id)
@@ -114,6 +120,13 @@ def _run_next(sessions, worker: str) -> bool:  # noqa: ANN001 (sessionmaker, imp
     with sessions() as session:
         jobs.finish(session, job_id=job_id, worker=worker, result=result)
     return True
+
+
+def _delete_old_jobs(sessions) -> None:  # noqa: ANN001
+    from app.db import jobs
+
+    with sessions() as session:
+        jobs.delete_old_jobs(session)
 
 
 def _reason(exc: Exception) -> str:

@@ -36,9 +36,12 @@ def start_job(study: StudyDep, db: SessionDep, request: Request,
 
 
 @router.get("/api/jobs/{job_id}")
-def job_status(job_id: JobId, db: SessionDep) -> JobPublic:
+def job_status(job_id: JobId, db: SessionDep, request: Request) -> JobPublic:
     """Where the job is: queued, running (with its progress), done or failed."""
-    return JobPublic.model_validate(jobs.public(jobs.status_of(db, job_id)))
+    job = jobs.status_of(db, job_id)
+    if job.status in ("queued", "running"):  # the process that had it may have ended
+        request.app.state.reports.ensure_runner()
+    return JobPublic.model_validate(jobs.public(job))
 
 
 @router.get("/api/jobs/{job_id}/result", response_class=Response,
