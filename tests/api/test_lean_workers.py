@@ -17,10 +17,11 @@ from tests.server import ROOT
 HEAVY = ("matplotlib", "pingouin", "statsmodels", "seaborn", "pandas")
 #: ... and these only migrations (alembic, with mako and pygments) and drawing (PIL, pybullet).
 ELSEWHERE = ("alembic", "mako", "pygments", "PIL", "pybullet")
-#: Resident memory of an idle worker after warm-up. Measured on Linux, Python 3.11: 196 MB on
-#: SQLite, 209 MB on PostgreSQL with the demo study (258 MB before these libraries were kept
-#: out, of which pandas ~31, alembic/mako/pygments ~10, PIL ~8).
-IDLE_RSS_MB = 215
+#: Resident memory of an idle worker after warm-up, here on SQLite with a vase_pilot study:
+#: measured 190 MB on Linux, Python 3.11 (243 MB before pandas, Alembic with Mako and Pygments,
+#: PIL and numpy's f2py were kept out). On PostgreSQL with the demo study a worker holds more
+#: (psycopg, the dialect): 209 MB, 213 MB after some requests (benchmarks/worker_memory.py).
+IDLE_RSS_MB = 200
 
 _SETUP = """
 import sys
