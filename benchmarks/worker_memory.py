@@ -4,10 +4,11 @@ Starts ``afs-study serve`` (``soak.start_server``) on the given database with a 
 protocol, asks each worker for a step so that it loads the study, waits ``--settle`` seconds and
 prints each worker's resident set (RSS: every page it maps, shared libraries included), its
 proportional share (PSS: a page shared by n processes counts 1/n) and what is its alone (USS),
-and which of the heavy libraries a worker has imported, and the RSS of each worker's report
-process (``app.api.report_jobs``), which holds the analysis libraries. The target is an idle
-worker's RSS under 200 MB. ``--code DIR`` measures another checkout of the code (e.g. an
-earlier commit's ``git archive``), run with the same interpreter.
+and which of the heavy libraries a worker has imported, and the RSS of the host's report
+process (``app.api.report_runner``: one per host, a child of the worker that started it),
+which holds the analysis libraries. The target is an idle worker's RSS under 200 MB.
+``--code DIR`` measures another checkout of the code (e.g. an earlier commit's ``git
+archive``), run with the same interpreter.
 
     .venv/bin/python benchmarks/worker_memory.py --database-url postgresql://.../afs_memory
 """
