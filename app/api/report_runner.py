@@ -21,7 +21,10 @@ import tempfile
 import threading
 import time
 from pathlib import Path
-from typing import IO
+from typing import IO, TYPE_CHECKING
+
+if TYPE_CHECKING:  # imported only after the lock is held (main)
+    from sqlalchemy.orm import Session, sessionmaker
 
 log = logging.getLogger("afs_study.reports")
 
@@ -87,7 +90,7 @@ def main(argv: list[str]) -> int:
             time.sleep(2.0)
 
 
-def _run_next(sessions, worker: str) -> bool:  # noqa: ANN001 (sessionmaker, imported late)
+def _run_next(sessions: sessionmaker[Session], worker: str) -> bool:
     """Claim and compute one job; False if none is waiting."""
     from app.api import report_jobs
     from app.db import jobs
@@ -122,7 +125,7 @@ def _run_next(sessions, worker: str) -> bool:  # noqa: ANN001 (sessionmaker, imp
     return True
 
 
-def _delete_old_jobs(sessions) -> None:  # noqa: ANN001
+def _delete_old_jobs(sessions: sessionmaker[Session]) -> None:
     from app.db import jobs
 
     with sessions() as session:
@@ -135,7 +138,7 @@ def _reason(exc: Exception) -> str:
     return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
 
 
-def _beat(sessions, job_id: int, worker: str,  # noqa: ANN001
+def _beat(sessions: sessionmaker[Session], job_id: int, worker: str,
           done: threading.Event) -> None:
     from app.db import jobs
 
