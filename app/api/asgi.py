@@ -7,6 +7,7 @@ or several (``--workers``, PostgreSQL only) run the same app. Directly:
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import gc
 import logging
@@ -16,7 +17,6 @@ import sys
 
 from fastapi import FastAPI
 
-from app.api import report_jobs
 from app.api.logs import install_access_log_redaction
 from app.api.main import create_app
 from app.config import Settings, weak_admin_token_warning
@@ -49,9 +49,17 @@ def warm_up(app: FastAPI) -> None:
     with app.state.session_factory() as session:
         for study in crud.list_studies(session):
             runtime.context(study)
-    report_jobs.prestart()
+    app.state.reports.ensure_runner()  # its libraries load before the first report asks
     gc.collect()
     gc.freeze()
+    _trim_heap()
+
+
+def _trim_heap() -> None:
+    """Hand the heap's free pages back to the system (glibc keeps them after the imports and
+    the loads above freed their temporaries: ~5 MB of a worker's resident memory)."""
+    with contextlib.suppress(OSError, AttributeError):  # not glibc: nothing to trim so
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
 
 
 def _die_with_supervisor() -> None:

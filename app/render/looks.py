@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, ImageDraw
 
 from app.render.bullet import pybullet_data
 from app.render.props import Colour, Prop, Workshop, rgb255
@@ -147,6 +146,8 @@ class Looks:
               cells: tuple[int, int], cell: float, grid_centre: tuple[float, float]) -> Prop:
         """The table top at z = 0 and its grid of ``cells`` (columns, rows) of ``cell`` metres
         taped on it around ``grid_centre``."""
+        from PIL import Image, ImageDraw  # where a picture is drawn, not where clips are indexed
+
         texels = 2048
         image = Image.new("RGB", (texels, round(texels * half_y / half_x)), rgb255(RGBA["table"]))
         draw = ImageDraw.Draw(image)
