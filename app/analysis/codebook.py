@@ -18,8 +18,8 @@ from app.afs.formats import get_format
 from app.afs.labels import LABEL_NAMES, PENALTY
 from app.afs.strategies import STRATEGY_NAMES
 from app.analysis.analysis_columns import ANALYSIS_TABLES
-from app.analysis.measures import MEASURES, item_measure
-from app.analysis.wide import weighted_tlx_lists, wide_columns
+from app.analysis.measure_names import MEASURES, item_measure
+from app.analysis.wide_names import weighted_tlx_lists, wide_columns
 from app.study.i18n import gettext_for
 from app.study.protocol import Protocol
 from app.study.questionnaires import INSTRUMENT_SOURCES, TRANSLATION_NOTES, get_questionnaire

@@ -34,7 +34,7 @@ import pandas as pd
 
 from app.analysis.effect_sizes import mean_ci
 from app.analysis.inclusion import Inclusion, filter_frame
-from app.analysis.measures import MEASURES, infer_tlx_scale, measure_scale
+from app.analysis.measure_names import MEASURES, infer_tlx_scale, measure_scale
 from app.analysis.omnibus import ALPHA, Anova, rm_anova
 from app.analysis.posthoc import DEFAULT_POSTHOC, HOLM, POSTHOC_METHODS, Pairwise
 from app.analysis.posthoc import pairwise_comparisons as _pairwise

@@ -1,13 +1,14 @@
 """Two columns of the wide export with one name, found before a study is made.
 
-A typed item's wide column joins where it is asked, its questionnaire's id and its own id with
-``_`` (``app.analysis.wide``), so different items can meet in one name: an item ``liked_1`` beside
-a multi ``liked`` (whose first option is ``liked_1``), questionnaire ``a_b`` item ``c`` and
-questionnaire ``a`` item ``b_c``, or an item and a column the export always has (questionnaire
-``is`` item ``test`` after consent is ``is_test``). A CSV with two columns of one name loses one
-of them in every statistics package, so such a protocol is refused at the item's field path.
+A typed item's wide column joins where it is asked, its questionnaire's id and its own id
+with ``_`` (``app.analysis.wide_names``), so different items can meet in one name: an item
+``liked_1`` beside a multi ``liked`` (whose first option is ``liked_1``), questionnaire ``a_b``
+item ``c`` and questionnaire ``a`` item ``b_c``, or an item and a column the export always has
+(questionnaire ``is`` item ``test`` after consent is ``is_test``). A CSV with two columns of one
+name loses one of them in every statistics package, so such a protocol is refused at the item's
+field path.
 
-The names are the export's own (:func:`app.analysis.wide.wide_column_sources`), so the check
+The names are the export's own (:func:`app.analysis.wide_names.wide_column_sources`), so the check
 and the export cannot disagree. It needs the analysis layer, so the protocol check of
 ``app.study`` cannot run it; ``app.api.protocol_service`` runs it on every protocol a study can be
 made from (a protocol text checked or stored, a protocol file).
@@ -15,7 +16,7 @@ made from (a protocol text checked or stored, a protocol file).
 
 from __future__ import annotations
 
-from app.analysis.wide import WideColumn, wide_column_sources
+from app.analysis.wide_names import WideColumn, wide_column_sources
 from app.study.protocol import Protocol
 
 

@@ -21,6 +21,8 @@ from sqlalchemy.orm import Session
 
 from app.analysis.catalogue import PRIVATE_EXPORT
 from app.analysis.inclusion import Inclusion
+from app.db import crud
+from app.study.errors import NotFoundError
 
 #: Called with how far the job is (0..1) and what it does now.
 Progress = Callable[[float, str], None]
@@ -51,9 +53,9 @@ KINDS: dict[str, Kind] = {
 def compute(session: Session, kind: str, study_id: int, params: dict[str, Any],
             progress: Progress) -> bytes:
     """The file of one job (``params`` as the routes store them: ``app.api.jobs.job_params``)."""
-    from app.api.service import get_study
-
-    study = get_study(session, study_id)
+    study = crud.get_study(session, study_id)
+    if study is None:
+        raise NotFoundError(f"there is no study {study_id}")
     who = Inclusion(include_withdrawn=bool(params.get("include_withdrawn")),
                     include_test=bool(params.get("include_test")))
     if kind == "exports.zip":

@@ -40,6 +40,7 @@ from app.render.base import (
     settings_key,
 )
 from app.render.encode import EXTENSION, MEDIA_TYPE
+from app.render.publish import published_names
 from app.render.tutorial import TutorialExample, tutorial_examples
 
 DEFAULT_CACHE_DIR = Path("var/clips")
@@ -300,8 +301,6 @@ class ClipCache:
         """
         namer = self.namer(mdp, settings)
         folder = self.root / namer.scene
-        from app.render.publish import published_names  # it builds on this module
-
         store = published_names(self, namer.scene)
         try:
             # A picture published to the object store counts as there when the pages load it

@@ -16,9 +16,12 @@ import os
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from app.render.clips import ClipCache, ClipIndex
 from app.render.encode import EXTENSION
+
+if TYPE_CHECKING:  # the cache reads this module's manifest (ClipCache.index)
+    from app.render.clips import ClipCache, ClipIndex
 
 #: In a scene's folder of the clip cache: clip name -> the published file's name.
 MANIFEST = "published.json"

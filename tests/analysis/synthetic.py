@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from app.analysis.measures import item_measure
+from app.analysis.measure_names import item_measure
 from app.study.questionnaires import ROSAS_FACTORS, TLX_DIMENSIONS
 
 CONDITIONS = ("ri", "afs_random_states", "afs_fixed_dam", "afs")

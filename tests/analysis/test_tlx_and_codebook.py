@@ -13,7 +13,7 @@ from app.analysis.codebook import codebook_rows, questionnaire_items
 from app.analysis.codebook_markdown import codebook_markdown
 from app.analysis.exports import StudyExport
 from app.analysis.pipeline import analyze_study
-from app.analysis.wide import weighted_tlx_lists, wide_columns
+from app.analysis.wide_names import weighted_tlx_lists, wide_columns
 from app.db.engine import make_engine, session_factory
 from app.study.protocol import ProtocolError, load_protocol, protocol_from_dict
 from app.study.questionnaires import TLX_DIMENSIONS, TLX_PAIRS

@@ -15,7 +15,7 @@ import yaml
 
 from app.analysis.codebook import columns
 from app.analysis.private import PRIVATE_COLUMNS
-from app.analysis.wide import wide_columns
+from app.analysis.wide_names import wide_columns
 from app.study.protocol import protocol_from_dict
 from app.study.protocol.checks import PARTICIPANT_COLUMNS
 from tests.api.conftest import AUTH, client_with, make_bot, run_to_end
