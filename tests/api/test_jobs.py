@@ -109,3 +109,20 @@ def test_bad_job_requests_are_refused_with_a_reason(client):
     assert client.get("/api/jobs/999", headers=AUTH).status_code == 404
     assert client.get("/api/jobs/999/result", headers=AUTH).status_code == 404
     assert client.get("/api/jobs/1").status_code == 401
+
+
+def test_a_job_id_out_of_range_and_a_body_that_is_not_json_are_refused(client):
+    """Found by schemathesis: an id past the database's integer range was a 500, and a body of
+    bytes that are not UTF-8 an undocumented 400 (now documented, as on every other body)."""
+    for path in ("/api/jobs/202141778736214889890167390208", "/api/jobs/0",
+                 "/api/jobs/202141778736214889890167390208/result"):
+        response = client.get(path, headers=AUTH)
+        assert response.status_code == 422, (path, response.text)
+        assert response.json()["errors"][0]["field"].endswith("job_id"), response.text
+    study = new_participant(client, "vase_pilot")["study"]["id"]
+    response = client.post(f"/api/studies/{study}/jobs", content=b"k\xff\xfe\x1f",
+                           headers={**AUTH, "Content-Type": "application/json"})
+    assert response.status_code == 400, response.text
+    documented = client.get("/openapi.json").json()["paths"][
+        "/api/studies/{study_id}/jobs"]["post"]["responses"]
+    assert "400" in documented

@@ -12,7 +12,7 @@ from fastapi import APIRouter, Body, Path, Request
 from fastapi.responses import Response
 
 from app.api import jobs
-from app.api.deps import CurrentAdmin, SessionDep, StudyDep
+from app.api.deps import MAX_ID, CurrentAdmin, SessionDep, StudyDep
 from app.api.errors import responses
 from app.api.files import attachment
 from app.api.params import inclusion
@@ -22,10 +22,16 @@ from app.api.schemas import JobCreate, JobPublic
 router = APIRouter(tags=["experimenter"], dependencies=[CurrentAdmin],
                    responses=responses(401, 403, 404, 422))
 
-JobId = Annotated[int, Path(description="the job's id, as starting it answered")]
+JobId = Annotated[int, Path(ge=1, le=MAX_ID, description="the job's id, as starting it answered")]
 
 
-@router.post("/api/studies/{study_id}/jobs", status_code=202)
+def _schema(media_type: str) -> dict[str, str]:
+    """A job's file as the API document describes it: the analysis is a JSON object, the other
+    files are text or bytes."""
+    return {"type": "object"} if media_type == "application/json" else {"type": "string"}
+
+
+@router.post("/api/studies/{study_id}/jobs", status_code=202, responses=responses(400))
 def start_job(study: StudyDep, db: SessionDep, request: Request,
               body: Annotated[JobCreate, Body()]) -> JobPublic:
     """Queue a report or export; follow it with ``GET /api/jobs/{id}``."""
@@ -47,7 +53,7 @@ def job_status(job_id: JobId, db: SessionDep, request: Request) -> JobPublic:
 @router.get("/api/jobs/{job_id}/result", response_class=Response,
             responses={**responses(409), 200: {
                 "description": "the job's file (its media type as the job's status says)",
-                "content": {kind.media_type.split(";")[0]: {"schema": {"type": "string"}}
+                "content": {kind.media_type.split(";")[0]: {"schema": _schema(kind.media_type)}
                             for kind in KINDS.values()}}})
 def job_result(job_id: JobId, db: SessionDep) -> Response:
     """The finished job's file (409 while it is not done, or if it failed)."""
