@@ -69,6 +69,7 @@ from app.render.motion import (
     motion_key,
     rest_key,
     strikes,
+    study_camera,
 )
 from app.render.props import Prop, Workshop
 
@@ -389,14 +390,6 @@ class DeliveryScene(FrameChecks, Renderer):
 
     def close(self) -> None:
         self._finalizer()
-
-
-def study_camera(table: Table, settings: RenderSettings) -> Camera:
-    """The whole grid with the tops of the obstacles, as large as fits the picture."""
-    corners = [(*table.centre(x, y), z) for x in (-0.5, table.width - 0.5)
-               for y in (-0.5, table.height - 0.5) for z in (0.0, table.m(0.1))]
-    return Camera.framing(np.array(corners), CAMERA_AZIMUTH, CAMERA_ELEVATION,
-                          CAMERA_DISTANCE, settings.width, settings.height, margin=0.025)
 
 
 def _disconnect(*clients: int) -> None:

@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from app.afs.domains.base import TabularMDP
-from app.render.base import Step, smoothstep
+from app.render.base import RenderSettings, Step, smoothstep
+from app.render.camera import Camera
 from app.render.looks import BIN_FLOOR, OBJECT_HEIGHT, OBSTACLE_SHAPES
 
 BASE_CELL = 0.1  # metres per cell in the default layout; heights below are at this scale
@@ -352,3 +353,11 @@ def _rotate(quat: np.ndarray, vector: np.ndarray) -> np.ndarray:
     q, w = np.asarray(quat[:3]), float(quat[3])
     v = np.asarray(vector, dtype=float)
     return v + 2 * w * np.cross(q, v) + 2 * np.cross(q, np.cross(q, v))
+
+
+def study_camera(table: Table, settings: RenderSettings) -> Camera:
+    """The whole grid with the tops of the obstacles, as large as fits the picture."""
+    corners = [(*table.centre(x, y), z) for x in (-0.5, table.width - 0.5)
+               for y in (-0.5, table.height - 0.5) for z in (0.0, table.m(0.1))]
+    return Camera.framing(np.array(corners), CAMERA_AZIMUTH, CAMERA_ELEVATION,
+                          CAMERA_DISTANCE, settings.width, settings.height, margin=0.025)

@@ -237,8 +237,7 @@ def test_the_board_sides_are_named_by_the_page_at_the_corners_they_are_seen_in()
 
     from app.afs.domains import load_domain
     from app.afs.domains.delivery import MOVES
-    from app.render.delivery import study_camera
-    from app.render.motion import Table
+    from app.render.motion import Table, study_camera
 
     assert "directions" not in {f.name for f in fields(RenderSettings)}
     delivery, vase = load_domain("delivery"), load_domain("vase")
