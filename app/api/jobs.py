@@ -68,6 +68,23 @@ class ReportQueue:
                 stdin=subprocess.PIPE, env=os.environ.copy())
             log.info("started report process %d", self._process.pid)
 
+    def next_status(self, job_id: int, timeout: float) -> dict[str, Any]:
+        """The job (as :func:`public` shows it) once its status or progress differs from what
+        it is now, at once if it has ended, else as it is after ``timeout`` seconds: a long poll,
+        so that whoever follows a job asks again when there is news, not on a clock of theirs."""
+        deadline = time.monotonic() + timeout
+        first: tuple[str, float] | None = None
+        while True:
+            with self._sessions() as session:
+                job = status_of(session, job_id)
+                now = (job.status, round(job.progress, 3))
+                first = first or now
+                if (now != first or job.status in (jobs.DONE, jobs.FAILED)
+                        or time.monotonic() >= deadline):
+                    return public(job)
+            self.ensure_runner()  # the process that had it may have ended with its server
+            time.sleep(WAIT_POLL_SECONDS)
+
     def stop(self) -> None:
         """End the report process this server process started (its stdin closes)."""
         with self._lock:

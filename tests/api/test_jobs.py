@@ -18,13 +18,12 @@ PATIENCE = 600
 
 
 def _follow(client, job: dict) -> list[dict]:
-    """Every status of the job until it is done or failed (polling its status route)."""
+    """Every status of the job until it is done or failed: each request waits for news."""
     seen = [job]
     deadline = time.monotonic() + PATIENCE
     while seen[-1]["status"] in ("queued", "running"):
         assert time.monotonic() < deadline, f"job {job['id']} did not end: {seen[-1]}"
-        time.sleep(0.2)
-        response = client.get(f"/api/jobs/{job['id']}", headers=AUTH)
+        response = client.get(f"/api/jobs/{job['id']}", params={"wait": 30}, headers=AUTH)
         assert response.status_code == 200, response.text
         seen.append(response.json())
     return seen
@@ -109,6 +108,10 @@ def test_bad_job_requests_are_refused_with_a_reason(client):
     assert client.get("/api/jobs/999", headers=AUTH).status_code == 404
     assert client.get("/api/jobs/999/result", headers=AUTH).status_code == 404
     assert client.get("/api/jobs/1").status_code == 401
+    for wait in (-1, 61, "soon"):
+        response = client.get("/api/jobs/1", params={"wait": wait}, headers=AUTH)
+        assert response.status_code == 422, (wait, response.text)
+        assert response.json()["errors"][0]["field"].endswith("wait"), response.text
 
 
 def test_a_job_id_out_of_range_and_a_body_that_is_not_json_are_refused(client):

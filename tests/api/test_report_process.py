@@ -3,9 +3,10 @@ a job is claimed by exactly one process, and a job whose process died is claimed
 
 from __future__ import annotations
 
+import os
+import select
 import subprocess
 import sys
-import time
 from datetime import UTC, datetime, timedelta
 
 import pytest
@@ -34,6 +35,19 @@ def _study(sessions) -> int:
         return create_study(session, Runtime(), "vase_pilot").id
 
 
+def _wait_until_one_runs(processes: list[subprocess.Popen]) -> None:
+    """Return once at most one of ``processes`` runs: woken by their exits (pidfds), not by a
+    clock; the bound only ends a wait for a process that never exits."""
+    exits = [os.pidfd_open(process.pid) for process in processes]
+    try:
+        while sum(process.poll() is None for process in processes) > 1:
+            ready, _, _ = select.select(exits, [], [], 300)
+            assert ready, "no report process ended although only one may run"
+    finally:
+        for fd in exits:
+            os.close(fd)
+
+
 def _alive(queue: ReportQueue) -> bool:
     return queue._process is not None and queue._process.poll() is None
 
@@ -44,11 +58,10 @@ def test_two_server_processes_leave_one_report_process(database_url, sessions):
         first.ensure_runner()
         second.ensure_runner()  # may start one too, before the first holds the lock
         started = [q for q in (first, second) if q._process is not None]
-        # Whichever lost the lock ends by itself, at once: wait for that, not for a time.
-        deadline = time.monotonic() + 300
-        while sum(_alive(q) for q in started) > 1 or not report_runner.is_running(database_url):
-            assert time.monotonic() < deadline
-            time.sleep(0.1)
+        # Whichever lost the lock ends by itself, at once: wait for that exit. (Had the second
+        # found the first's running, it would have started none.)
+        _wait_until_one_runs([q._process for q in started])
+        assert report_runner.is_running(database_url)
         assert sum(_alive(q) for q in started) == 1
         assert all(q._process.returncode == 0 for q in started if not _alive(q))
         # A third one started by hand finds the lock held and exits.

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Body, Path, Request
+from fastapi import APIRouter, Body, Path, Query, Request
 from fastapi.responses import Response
 
 from app.api import jobs
@@ -23,6 +23,8 @@ router = APIRouter(tags=["experimenter"], dependencies=[CurrentAdmin],
                    responses=responses(401, 403, 404, 422))
 
 JobId = Annotated[int, Path(ge=1, le=MAX_ID, description="the job's id, as starting it answered")]
+#: The longest a status request may wait for news of its job.
+MAX_WAIT_SECONDS = 60
 
 
 def _schema(media_type: str) -> dict[str, str]:
@@ -42,11 +44,17 @@ def start_job(study: StudyDep, db: SessionDep, request: Request,
 
 
 @router.get("/api/jobs/{job_id}")
-def job_status(job_id: JobId, db: SessionDep, request: Request) -> JobPublic:
+def job_status(job_id: JobId, db: SessionDep, request: Request,
+               wait: Annotated[float, Query(ge=0, le=MAX_WAIT_SECONDS, description=(
+                   "seconds to wait for news: the answer comes as soon as the job's status or "
+                   "progress changes (at once if it has ended), else after this long"))] = 0
+               ) -> JobPublic:
     """Where the job is: queued, running (with its progress), done or failed."""
     job = jobs.status_of(db, job_id)
     if job.status in ("queued", "running"):  # the process that had it may have ended
         request.app.state.reports.ensure_runner()
+        if wait:
+            return JobPublic.model_validate(request.app.state.reports.next_status(job_id, wait))
     return JobPublic.model_validate(jobs.public(job))
 
 
