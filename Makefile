@@ -2,6 +2,11 @@
 # Both install from requirements.lock (exact versions for Python 3.11-3.13); `make lock`
 # refreshes it from pyproject.toml's ranges.
 VENV ?= .venv
+# Python keeps each module's compiled bytecode in __pycache__. Where the environment asks it not
+# to (PYTHONDONTWRITEBYTECODE, set on some machines), every process the tests start (servers,
+# report processes, the command line) compiles scikit-learn, SciPy and the app again: about 7 s
+# of CPU each, most of a server's start.
+unexport PYTHONDONTWRITEBYTECODE
 PYTHON ?= python3
 BIN := $(VENV)/bin
 # The extras make, CI and the lock cover (the image installs the core and render only).
