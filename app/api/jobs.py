@@ -13,7 +13,8 @@ import subprocess
 import sys
 import threading
 import time
-from typing import Any
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 from fastapi import HTTPException, Request
 from sqlalchemy.orm import Session, sessionmaker
@@ -26,6 +27,7 @@ from app.db.models import ReportJob, Study
 from app.study.errors import ConflictError, NotFoundError
 
 log = logging.getLogger("afs_study.reports")
+T = TypeVar("T")
 
 #: Seconds between two looks at a job a request waits for.
 WAIT_POLL_SECONDS = 0.2
@@ -68,20 +70,25 @@ class ReportQueue:
                 stdin=subprocess.PIPE, env=os.environ.copy())
             log.info("started report process %d", self._process.pid)
 
-    def next_status(self, job_id: int, timeout: float) -> dict[str, Any]:
-        """The job (as :func:`public` shows it) once its status or progress differs from what
-        it is now, at once if it has ended, else as it is after ``timeout`` seconds: a long poll,
-        so that whoever follows a job asks again when there is news, not on a clock of theirs."""
+    def next_status(self, job_id: int, since: tuple[str, float], timeout: float
+                    ) -> dict[str, Any]:
+        """The job (as :func:`public` shows it) once its (status, progress) differs from
+        ``since`` or it has ended, else as it is after ``timeout`` seconds: a long poll, so that
+        whoever follows a job asks again when there is news, not on a clock of theirs."""
+        return self._watch(job_id, timeout, lambda job: (
+            _ended(job) or (job.status, round(job.progress, 3)) != since), public)[0]
+
+    def _watch(self, job_id: int, timeout: float, settled: Callable[[ReportJob], bool],
+               read: Callable[[ReportJob], T]) -> tuple[T, bool]:
+        """``read`` of the job (inside its session: the file is loaded on access) once
+        ``settled`` says so, or as it is after ``timeout`` seconds; and whether it settled."""
         deadline = time.monotonic() + timeout
-        first: tuple[str, float] | None = None
         while True:
             with self._sessions() as session:
                 job = status_of(session, job_id)
-                now = (job.status, round(job.progress, 3))
-                first = first or now
-                if (now != first or job.status in (jobs.DONE, jobs.FAILED)
-                        or time.monotonic() >= deadline):
-                    return public(job)
+                done = settled(job)
+                if done or time.monotonic() >= deadline:
+                    return read(job), done
             self.ensure_runner()  # the process that had it may have ended with its server
             time.sleep(WAIT_POLL_SECONDS)
 
@@ -102,20 +109,17 @@ class ReportQueue:
     def wait(self, job_id: int, timeout: float) -> bytes:
         """The file of the job once it is done (``JobFailedError`` if it failed, ``TimeoutError`` if
         it takes longer than ``timeout`` seconds; it goes on in the report process then)."""
-        deadline = time.monotonic() + timeout
-        while True:
-            with self._sessions() as session:
-                job = jobs.get_job(session, job_id)
-                if job is None:
-                    raise NotFoundError(f"there is no job {job_id}")
-                if job.status == jobs.DONE:
-                    return job.result or b""
-                if job.status == jobs.FAILED:
-                    raise JobFailedError(job.error or "the report could not be computed")
-            if time.monotonic() > deadline:
-                raise TimeoutError(job_id)
-            self.ensure_runner()  # the process that had it may have ended with its server
-            time.sleep(WAIT_POLL_SECONDS)
+        (status, result, error), ended = self._watch(
+            job_id, timeout, _ended, lambda job: (job.status, job.result, job.error))
+        if not ended:
+            raise TimeoutError(job_id)
+        if status == jobs.FAILED:
+            raise JobFailedError(error or "the report could not be computed")
+        return result or b""
+
+
+def _ended(job: ReportJob) -> bool:
+    return job.status in (jobs.DONE, jobs.FAILED)
 
 
 def wait_for(request: Request, session: Session, study: Study, kind: str,
