@@ -80,6 +80,12 @@ def _migrated_postgresql(tmp_path_factory) -> str:
     engine = make_engine(url)
     with engine.begin() as conn:  # a clean schema for this run
         conn.execute(text("DROP SCHEMA public CASCADE; CREATE SCHEMA public"))
+        # A commit returns before its WAL reaches the disk (3 ms a commit here, 0.3 ms
+        # without the wait). A commit is still durable against the app's crashes, which the
+        # tests make; only a crash of this PostgreSQL could lose one, and the tests that stop
+        # a database start a cluster of their own.
+        conn.execute(text(f'ALTER DATABASE "{make_url(url).database}" '
+                          "SET synchronous_commit = off"))
     engine.dispose()
     run_migrations(url)
     return url
