@@ -122,8 +122,8 @@ class ServerProcess:
         if self.process is None:
             return
         self.process.send_signal(signal.SIGKILL)
-        self.process.wait(timeout=10)
-        deadline = time.monotonic() + 10
+        self.process.wait(timeout=60)
+        deadline = time.monotonic() + 60  # only ends the wait for a worker that outlives it
         while time.monotonic() < deadline:
             try:
                 httpx.get(f"{self.url}/healthz", timeout=1)

@@ -18,14 +18,21 @@ from tests.server import ServerProcess
 CONFIGS = Path(__file__).resolve().parents[1] / "fuzz"
 #: Seconds per run: coverage, fuzzing and stateful phases share them.
 MAX_TIME = int(os.environ.get("AFS_FUZZ_SECONDS", "50"))
+#: A request's time limit. The fuzzer's own (10 s) failed a request that adds 932 participants
+#: (2 s of CPU) on a machine busy with other jobs: a limit here only ends a request that
+#: hangs; how fast the server is, the benchmarks say.
+REQUEST_TIMEOUT = 300
+
 
 def _schemathesis(server: ServerProcess, config: str, token: str, tmp_path: Path) -> None:
     command = [str(Path(sys.executable).parent / "schemathesis"), "--config-file",
                str(CONFIGS / config), "run", f"{server.url}/openapi.json", "--checks", "all",
                "--max-time", str(MAX_TIME), "--seed", "1", "--no-color",
-               "--generation-database", "none"]
+               "--generation-database", "none", "--request-timeout", str(REQUEST_TIMEOUT)]
+    # --max-time bounds the generation; the whole run only ends here if it hangs.
     result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True,
-                            env={**os.environ, "AFS_FUZZ_TOKEN": token}, timeout=MAX_TIME + 120)
+                            env={**os.environ, "AFS_FUZZ_TOKEN": token},
+                            timeout=MAX_TIME + 4 * REQUEST_TIMEOUT)
     assert result.returncode == 0, result.stdout[-20_000:] + result.stderr[-5_000:]
 
 

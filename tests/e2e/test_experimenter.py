@@ -223,7 +223,7 @@ def test_an_experimenter_runs_a_prolific_study_from_the_console(server, browser,
     done.wait_for_selector(".completion-code")
     assert done.inner_text(".completion-code") == "PAID2027"
     done.screenshot(path=str(shots / "06-done-page.png"), full_page=True)
-    done.wait_for_url(f"{server.base_url}/?cc=PAID2027", timeout=10_000)
+    done.wait_for_url(f"{server.base_url}/?cc=PAID2027", timeout=120_000)  # a hang guard
     done.context.close()
     assert not page.js_errors, page.js_errors
 
