@@ -76,7 +76,7 @@ class ReportQueue:
         ``since`` or it has ended, else as it is after ``timeout`` seconds: a long poll, so that
         whoever follows a job asks again when there is news, not on a clock of theirs."""
         return self._watch(job_id, timeout, lambda job: (
-            _ended(job) or (job.status, round(job.progress, 3)) != since), public)[0]
+            _ended(job) or status_mark(job) != since), public)[0]
 
     def _watch(self, job_id: int, timeout: float, settled: Callable[[ReportJob], bool],
                read: Callable[[ReportJob], T]) -> tuple[T, bool]:
@@ -120,6 +120,11 @@ class ReportQueue:
 
 def _ended(job: ReportJob) -> bool:
     return job.status in (jobs.DONE, jobs.FAILED)
+
+
+def status_mark(job: ReportJob) -> tuple[str, float]:
+    """What a long poll compares: the status and the progress as the API shows it."""
+    return job.status, round(job.progress, 3)
 
 
 def wait_for(request: Request, session: Session, study: Study, kind: str,

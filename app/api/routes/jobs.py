@@ -54,7 +54,7 @@ def job_status(job_id: JobId, db: SessionDep, request: Request,
     if job.status in ("queued", "running"):  # the process that had it may have ended
         request.app.state.reports.ensure_runner()
         if wait:
-            since = (job.status, round(job.progress, 3))
+            since = jobs.status_mark(job)
             return JobPublic.model_validate(
                 request.app.state.reports.next_status(job_id, since, wait))
     return JobPublic.model_validate(jobs.public(job))
