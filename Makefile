@@ -5,7 +5,9 @@ VENV ?= .venv
 # Python keeps each module's compiled bytecode in __pycache__. Where the environment asks it not
 # to (PYTHONDONTWRITEBYTECODE, set on some machines), every process the tests start (servers,
 # report processes, the command line) compiles scikit-learn, SciPy and the app again: about 7 s
-# of CPU each, most of a server's start.
+# of CPU each, most of a server's start. The install also compiles the libraries' bytecode
+# (--compile-bytecode), so the command line starts without compiling them even where
+# PYTHONDONTWRITEBYTECODE is set.
 unexport PYTHONDONTWRITEBYTECODE
 PYTHON ?= python3
 BIN := $(VENV)/bin
@@ -18,7 +20,8 @@ LOCK := requirements.lock
 $(BIN)/.installed: pyproject.toml $(LOCK)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet "$$(grep '^uv==' $(LOCK))"
-	$(BIN)/uv pip install --quiet --python $(BIN)/python -c $(LOCK) -e '.[$(EXTRAS)]'
+	$(BIN)/uv pip install --quiet --compile-bytecode --python $(BIN)/python -c $(LOCK) \
+	  -e '.[$(EXTRAS)]'
 	touch $@
 
 .PHONY: install serve demo test lint lock
