@@ -1,6 +1,7 @@
 """What the NSE model's search chooses, and the training fit, against the previous space.
 
-Run: ``.venv/bin/python benchmarks/model_search.py [--seeds 3] [--budget 200]``.
+Run: ``.venv/bin/python benchmarks/model_search.py [--seeds 3] [--budget 200]
+[--search-growth 1.5|none]``.
 
 For each domain and seed an AFS learner (paper features) is answered by the simulated human;
 at every retraining the search's winner and the share of distinct training rows given their
@@ -8,7 +9,8 @@ label (``majority_agreement``, ties to the more severe label) are recorded. The 
 made with the previous space of fully grown trees only (``PURE_TREES_SPACE``, 8 candidates),
 so "before" and "after" use the same features, learners and answers up to what the model
 changes. Printed: the mean and lowest final fit per domain, and how often each value of each
-searched parameter won.
+searched parameter won, and how many of the fits searched (``--search-growth``: the learner's
+schedule, 1.5 by default; ``none`` searches at every fit).
 """
 
 from __future__ import annotations
@@ -36,11 +38,12 @@ SPACES = {"before (pure trees)": (PURE_TREES_SPACE, 8),
           "after (searched)": (DEFAULT_PARAM_DISTRIBUTIONS, DEFAULT_N_ITER)}
 
 
-def run(domain: str, seed: int, budget: float, space: dict[str, Any], n_iter: int
-        ) -> tuple[list[float], list[dict[str, Any]]]:
+def run(domain: str, seed: int, budget: float, space: dict[str, Any], n_iter: int,
+        search_growth: float | None) -> tuple[list[float], list[dict[str, Any]]]:
     mdp = load_domain(domain)
     prefs = KINOVA_PREFERENCES if domain == "delivery" else SIMULATION_PREFERENCES
-    learner = make_learner("afs", mdp, prefs, LearnerConfig(budget=budget, seed=seed))
+    learner = make_learner("afs", mdp, prefs, LearnerConfig(budget=budget, seed=seed,
+                                                             search_growth=search_growth))
     learner.model.param_distributions, learner.model.n_iter = space, n_iter
     human = HumanSpec().make(mdp, prefs, stream(seed, "human"))
     fits, winners = [], []
@@ -59,16 +62,20 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--budget", type=float, default=200.0)
     parser.add_argument("--domains", nargs="+", default=list(DOMAIN_NAMES))
+    parser.add_argument("--search-growth", default="1.5",
+                        type=lambda v: None if v == "none" else float(v))
     args = parser.parse_args()
     for label, (space, n_iter) in SPACES.items():
         print(f"== {label}: {n_iter} candidates per fit, budget {args.budget:g}, "
               f"{args.seeds} seeds")
         wins: dict[str, Counter] = {name: Counter() for name in space}
-        n_fits = 0
+        n_fits = n_retrainings = 0
         for domain in args.domains:
             final, every = [], []
             for seed in range(args.seeds):
-                fits, winners = run(domain, seed, args.budget, space, n_iter)
+                fits, winners = run(domain, seed, args.budget, space, n_iter,
+                                    args.search_growth)
+                n_retrainings += len(fits)
                 final.append(fits[-1])
                 every += fits
                 n_fits += len(winners)
@@ -77,7 +84,8 @@ def main() -> None:
                         wins[name][repr(w.get(name))] += 1
             print(f"  {domain:17s} final fit mean {np.mean(final):.3f} (lowest "
                   f"{np.min(final):.3f}); every fit mean {np.mean(every):.3f}")
-        print(f"  winners over {n_fits} searches:")
+        print(f"  winners over {n_fits} searches ({n_retrainings} fits, search growth "
+              f"{args.search_growth}):")
         for name, counter in wins.items():
             shares = ", ".join(f"{v} {n / n_fits:.0%}" for v, n in counter.most_common())
             print(f"    {name}: {shares}")

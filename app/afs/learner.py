@@ -45,7 +45,9 @@ __all__ = ["STATE_VERSION", "Learner", "LearnerConfig", "QueryBatch", "SavedLear
 #: Version 2: independent streams, configs with features, query policy, query actions and p-hat
 #: source. Version 1 states are refused. (Version 2 states saved while the learner resolved
 #: ties also hold a ``tie_rng`` and a config ``tie_rule``; both are ignored.)
-STATE_VERSION = 2
+STATE_VERSION = 3
+#: Version 2 has no ``model_search``: its next fit searches, as version 2's always did.
+READABLE_VERSIONS = (2, 3)
 
 
 class Learner:
@@ -87,7 +89,7 @@ class Learner:
         model_seed = (config.model_seed if config.model_seed is not None
                       else derived_seed(config.seed, "model"))
         self.model = NSEClassifier(n_iter=config.search_iter, random_state=model_seed,
-                                   cache=model_cache)
+                                   cache=model_cache, search_growth=config.search_growth)
         #: Whether the format selector's posterior is the reward (RI), not the NSE forest.
         self.models_reward = bool(getattr(format_selector, "models_reward", False))
         # The distinct feature rows of the valid (s, a): q is predicted on these only.
@@ -338,14 +340,16 @@ class Learner:
             "pending": None if self.pending is None else self.pending.to_dict(),
             "history": self.history,
             "stop_reason": self.stop_reason,
+            # the NSE model's kept setting: a restored learner refits the same model with it
+            "model_search": self.model.__dict__.get("search_state_"),
         }
 
     def _load(self, state: Mapping[str, Any]) -> None:
         """Continue from ``state`` (from ``to_state``): the parts resume from what they saved,
         nothing is fitted or drawn again."""
-        if state.get("version") != STATE_VERSION:
+        if state.get("version") not in READABLE_VERSIONS:
             raise ValueError(f"unsupported learner state version {state.get('version')!r} "
-                             f"(this engine reads version {STATE_VERSION})")
+                             f"(this engine reads versions {READABLE_VERSIONS})")
         domain = state["domain"]
         if (domain["name"], domain["n_states"], domain["n_actions"]) != (
                 self.mdp.name, self.mdp.n_states, self.mdp.n_actions):
@@ -366,3 +370,4 @@ class Learner:
         self.pending = None if state["pending"] is None else QueryBatch.from_dict(state["pending"])
         self.history = list(state["history"])
         self.stop_reason = state["stop_reason"]
+        self.model.search_state_ = state.get("model_search")  # version 2: none kept

@@ -39,6 +39,10 @@ class LearnerConfig:
         Weights of R_T and R_hat_N in planning.
     search_iter : int
         Candidates of the NSE model's randomized search (the size of its default space).
+    search_growth : float or None
+        The NSE model searches its setting again once the labelled examples have grown by this
+        factor since the last search (or the kept setting stops reproducing a training row);
+        None searches at every fit (``NSEClassifier.search_growth``).
     model_seed : int or None
         The NSE classifier's seed; None (the default) draws it from the run's ``"model"``
         stream, so each run (trial, participant) has its own classifier seed.
@@ -68,6 +72,7 @@ class LearnerConfig:
     theta1: float = 1.0
     theta2: float = 1.0
     search_iter: int = DEFAULT_N_ITER
+    search_growth: float | None = 2.0
     model_seed: int | None = None
     max_iterations: int = 10_000
     seed: int = 0
@@ -85,6 +90,8 @@ class LearnerConfig:
             raise ValueError(f"stopping must be 'budget' or 'kld', got {self.stopping!r}")
         if self.delta < 0:
             raise ValueError(f"delta must be non-negative, got {self.delta}")
+        if self.search_growth is not None and not self.search_growth > 1:
+            raise ValueError(f"search_growth must be None or > 1, got {self.search_growth}")
         if self.kld_window < 1:
             raise ValueError(f"kld_window must be at least 1, got {self.kld_window}")
         for name, allowed in (("features", FEATURE_SETS), ("query_policy", QUERY_POLICIES),

@@ -38,6 +38,17 @@ mean-squared error is selected" (Sec. "Formalizing NSE Model Learning").
   forest's bootstrap samples with class-weighted odds, and without bootstrap its per-example
   weight sums round differently from weighted rows, so the exact shortcut of
   ``app.afs.forest`` would no longer be scikit-learn's forest.
+* **How often the search runs** (``search_growth``): the paper does not say. Searching at
+  every fit, as the estimator does by default, made the search 85% of a simulated trial's
+  CPU, refitting the same eight candidates on examples that differ by a few labels from the
+  last fit's. A learner keeps the searched setting (``search_state_``) and searches again only
+  when the examples have grown by the factor ``search_growth`` since the last search, or when
+  the kept setting's forest no longer reproduces every training row's label (so the fit
+  condition above still holds wherever a search could meet it); otherwise it refits the kept
+  setting on the new examples. In the simulated experiments (2 trials of every domain and
+  method) a factor of 2 leaves 264 searches of 2,717 fits: 58 first fits, 150 after the
+  examples doubled, 56 where the kept setting overruled a row; the penalties were the same as
+  with a search at every fit, and a trial took a third of the time (``docs/reproduction.md``).
 * **Exact memoisation.** Search and forest are a deterministic function of (weighted training
   set, parameters, integer random_state), kept in an LRU ``ModelCache`` keyed on exactly that;
   a hit returns what a fresh fit would. Predictions are memoised the same way.
@@ -58,7 +69,7 @@ from sklearn.utils.validation import check_is_fitted
 from app.afs.forest import FittedForest, forest_recipe
 from app.afs.forest import unique_rows as _unique_rows
 from app.afs.labels import N_LABELS, highest_score_label
-from app.afs.memo import LRUCache
+from app.afs.memo import LRUCache, memoised
 from app.afs.model_search import randomized_search, space_key
 
 #: Search space (see the module docstring for the choice); every setting is a candidate.
@@ -119,6 +130,10 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
         A Generator or None also works but disables memoisation.
     cache : ModelCache, optional
         Where fitted models are memoised; a private cache is created when None.
+    search_growth : float or None, default None
+        None: search at every fit. A factor > 1: keep the searched setting between fits and
+        search again only once the examples have grown by that factor since its search, or
+        when its forest no longer reproduces every training row's label.
 
     Attributes
     ----------
@@ -132,6 +147,11 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
         ``FALLBACK_PARAMS`` when the search was skipped, ``{}`` for a single class.
     search_results_ : tuple of (dict, float)
         Each sampled setting with its mean CV mean-squared error (empty without search).
+    searched_ : bool
+        Whether the last fit ran the search (False: the kept setting was refitted).
+    search_state_ : dict or None
+        With ``search_growth``: the kept setting, ``{"params": ..., "n_examples": ...}`` (the
+        examples of its search); a saved learner stores it to refit the same model.
     search_fits_ : tuple of float or None
         Each sampled setting's training fit: the share of distinct training rows whose label
         its forest on all the examples reproduces (``majority_agreement``); None where it was
@@ -149,12 +169,13 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
     def __init__(self, n_iter: int = DEFAULT_N_ITER, cv: int = 3,
                  param_distributions: Mapping[str, Any] | None = None,
                  random_state: int | np.random.Generator | None = 0,
-                 cache: ModelCache | None = None) -> None:
+                 cache: ModelCache | None = None, search_growth: float | None = None) -> None:
         self.n_iter = n_iter
         self.cv = cv
         self.param_distributions = param_distributions
         self.random_state = random_state
         self.cache = cache
+        self.search_growth = search_growth
 
     def fit(self, X: np.ndarray, y: np.ndarray,
             sample_weight: np.ndarray | None = None) -> NSEClassifier:
@@ -168,29 +189,69 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
         counts = _check_counts(sample_weight, len(X))
         if self.cv < 2:
             raise ValueError(f"cv must be >= 2, got {self.cv}")
+        if self.search_growth is not None and not self.search_growth > 1:
+            raise ValueError(f"search_growth must be None or > 1, got {self.search_growth}")
         X_p, y_p, c_p = weighted_training_set(X, y, counts)
         space = self.param_distributions or DEFAULT_PARAM_DISTRIBUTIONS
         key_space = space_key(space)
         cacheable = isinstance(self.random_state, int) and key_space is not None
         key = (X_p.shape, X_p.tobytes(), y_p.tobytes(), c_p.tobytes(), self.n_iter, self.cv,
                key_space, self.random_state) if cacheable else None
-        (model, best, results, fits), self.cache_hit_ = self._cache().get_or_compute(
-            key, lambda: self._fit_weighted(X_p, y_p, c_p, space))
+        n_examples = int(c_p.sum())
+        outcome = self._refit_kept(X_p, y_p, c_p, key) if self._keeps(n_examples) else None
+        self.searched_ = outcome is None
+        if outcome is None:
+            outcome, self.cache_hit_ = self._cache().get_or_compute(
+                key, lambda: self._fit_weighted(X_p, y_p, c_p, space))
+            searched = bool(outcome[2])  # not a single label, not too few examples
+            self.search_state_ = ({"params": dict(outcome[1]), "n_examples": n_examples}
+                                  if self.search_growth is not None and searched else None)
+        model, best, results, fits = outcome
         self._model, self.best_params_, self.search_results_ = model, dict(best), results
         self.search_fits_ = fits
         self.classes_ = model.classes_
         self.n_features_in_ = X.shape[1]
         self.n_rows_ = len(_unique_rows(X_p)[0])
-        self.n_examples_ = int(c_p.sum())
-        self.fit_key_ = key
+        self.n_examples_ = n_examples
+        self.fit_key_ = key if self.searched_ or key is None else ("kept", key, repr(best))
         return self
+
+    def _keeps(self, n_examples: int) -> bool:
+        """Whether this fit may refit the kept setting instead of searching."""
+        kept = self.__dict__.get("search_state_")
+        return (self.search_growth is not None and kept is not None and n_examples >= self.cv
+                and n_examples < self.search_growth * kept["n_examples"])
+
+    def _refit_kept(self, X_p: np.ndarray, y_p: np.ndarray, c_p: np.ndarray,
+                    key: tuple | None) -> tuple[Any, dict[str, Any], tuple, tuple] | None:
+        """The kept setting refitted on the examples, or None when its forest does not
+        reproduce every training row's label (or one label is left): then the search runs."""
+        if np.unique(y_p).size == 1:
+            return None
+        params = dict(self.search_state_["params"])
+        forest_key = None if key is None else ("kept", key, repr(params))
+
+        def refit() -> tuple[_FinalForest, float]:
+            forest = _FinalForest(params, self._seeds()[2], X_p, y_p, c_p)
+            rows, target = row_majority(X_p, y_p, c_p)
+            return forest, float(np.mean(forest.predict(rows) == target))
+
+        (forest, fit), self.cache_hit_ = self._cache().get_or_compute(forest_key, refit)
+        return None if fit < 1.0 else (forest, params, (), (fit,))
+
+    def _seeds(self) -> tuple[int, int, int]:
+        """(search, cross-validation, forest) seeds, the same at every fit of an int seed."""
+        if isinstance(self.random_state, int):
+            return _fit_seeds(self.random_state)
+        rng = np.random.default_rng(self.random_state)
+        search_seed, cv_seed, forest_seed = (int(v) for v in rng.integers(_SEED_BOUND, size=3))
+        return search_seed, cv_seed, forest_seed
 
     def _fit_weighted(self, X_p: np.ndarray, y_p: np.ndarray, c_p: np.ndarray,
                       space: Mapping[str, Any]) -> tuple[Any, dict[str, Any], tuple, tuple]:
         if np.unique(y_p).size == 1:  # one label: every classifier predicts it
             return DummyClassifier(strategy="most_frequent").fit(X_p, y_p), {}, (), ()
-        rng = np.random.default_rng(self.random_state)
-        search_seed, cv_seed, forest_seed = (int(v) for v in rng.integers(_SEED_BOUND, size=3))
+        search_seed, cv_seed, forest_seed = self._seeds()
         if int(c_p.sum()) < self.cv:
             best = dict(FALLBACK_PARAMS)
             return _FinalForest(best, forest_seed, X_p, y_p, c_p), best, (), ()
@@ -237,6 +298,14 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
         labels, _ = self._cache().get_or_compute(
             key, lambda: np.asarray(self._model.predict(X_u), dtype=np.int64))
         return labels[inverse.reshape(-1)]
+
+
+@memoised("participants", maxsize=256)
+def _fit_seeds(random_state: int) -> tuple[int, int, int]:
+    """``NSEClassifier._seeds`` of an int seed (one per learner, hence bounded)."""
+    rng = np.random.default_rng(random_state)
+    search_seed, cv_seed, forest_seed = (int(v) for v in rng.integers(_SEED_BOUND, size=3))
+    return search_seed, cv_seed, forest_seed
 
 
 class _FinalForest:

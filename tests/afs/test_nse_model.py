@@ -226,7 +226,7 @@ def test_a_shared_cache_serves_two_classifiers_and_is_bounded() -> None:
         a.fit(*_sample(rng, n, noise=0.3))
     assert shared.info().size <= 3
     assert set(clone(a).get_params()) == {"n_iter", "cv", "param_distributions",
-                                          "random_state", "cache"}
+                                          "random_state", "cache", "search_growth"}
 
 
 def test_weighted_training_set_counts_each_row_and_label() -> None:
