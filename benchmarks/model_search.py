@@ -1,7 +1,7 @@
 """What the NSE model's search chooses, and the training fit, against the previous space.
 
 Run: ``.venv/bin/python benchmarks/model_search.py [--seeds 3] [--budget 200]
-[--search-growth 1.5|none]``.
+[--search-growth 2|none]``.
 
 For each domain and seed an AFS learner (paper features) is answered by the simulated human;
 at every retraining the search's winner and the share of distinct training rows given their
@@ -10,7 +10,7 @@ made with the previous space of fully grown trees only (``PURE_TREES_SPACE``, 8 
 so "before" and "after" use the same features, learners and answers up to what the model
 changes. Printed: the mean and lowest final fit per domain, and how often each value of each
 searched parameter won, and how many of the fits searched (``--search-growth``: the learner's
-schedule, 1.5 by default; ``none`` searches at every fit).
+schedule, ``LearnerConfig``'s by default; ``none`` searches at every fit).
 """
 
 from __future__ import annotations
@@ -62,7 +62,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--budget", type=float, default=200.0)
     parser.add_argument("--domains", nargs="+", default=list(DOMAIN_NAMES))
-    parser.add_argument("--search-growth", default="1.5",
+    parser.add_argument("--search-growth", default=LearnerConfig().search_growth,
                         type=lambda v: None if v == "none" else float(v))
     args = parser.parse_args()
     for label, (space, n_iter) in SPACES.items():

@@ -38,17 +38,17 @@ mean-squared error is selected" (Sec. "Formalizing NSE Model Learning").
   forest's bootstrap samples with class-weighted odds, and without bootstrap its per-example
   weight sums round differently from weighted rows, so the exact shortcut of
   ``app.afs.forest`` would no longer be scikit-learn's forest.
-* **How often the search runs** (``search_growth``): the paper does not say. Searching at
-  every fit, as the estimator does by default, made the search 85% of a simulated trial's
-  CPU, refitting the same eight candidates on examples that differ by a few labels from the
-  last fit's. A learner keeps the searched setting (``search_state_``) and searches again only
-  when the examples have grown by the factor ``search_growth`` since the last search, or when
-  the kept setting's forest no longer reproduces every training row's label (so the fit
-  condition above still holds wherever a search could meet it); otherwise it refits the kept
-  setting on the new examples. In the simulated experiments (2 trials of every domain and
-  method) a factor of 2 leaves 264 searches of 2,717 fits: 58 first fits, 150 after the
-  examples doubled, 56 where the kept setting overruled a row; the penalties were the same as
-  with a search at every fit, and a trial took a third of the time (``docs/reproduction.md``).
+* **How often the search runs** (``search_growth``): the paper does not say. Searching at every fit,
+  as the estimator does by default, made the search about three quarters of a simulated trial's
+  CPU, refitting the same eight candidates on examples that differ by a few labels from the last
+  fit's. A learner keeps the searched setting (``search_state_``) and searches again only when the
+  examples have grown by the factor ``search_growth`` since the last search, or when the kept
+  setting's forest no longer reproduces every training row's label (so the fit condition above
+  still holds wherever a search could meet it); otherwise it refits the kept setting on the new
+  examples. In the simulated experiments (2 trials of every domain and method) a factor of 2
+  leaves 264 searches of 2,717 fits: 58 first fits, 150 after the examples doubled, 56 where the
+  kept setting overruled a row. Every result of ``docs/reproduction.md`` was the same as with a
+  search at every fit, at 2.5-3.6 times less CPU.
 * **Exact memoisation.** Search and forest are a deterministic function of (weighted training
   set, parameters, integer random_state), kept in an LRU ``ModelCache`` keyed on exactly that;
   a hit returns what a fresh fit would. Predictions are memoised the same way.
