@@ -47,8 +47,9 @@ mean-squared error is selected" (Sec. "Formalizing NSE Model Learning").
   still holds wherever a search could meet it); otherwise it refits the kept setting on the new
   examples. In the simulated experiments (2 trials of every domain and method) a factor of 2
   leaves 264 searches of 2,717 fits: 58 first fits, 150 after the examples doubled, 56 where the
-  kept setting overruled a row. Every result of ``docs/reproduction.md`` was the same as with a
-  search at every fit, at 2.5-3.6 times less CPU.
+  kept setting overruled a row. Every simulated experiment of ``docs/reproduction.md`` gave the
+  same results as with a search at every fit, at 2.5-3.6 times less CPU; its dry run changed in
+  4 of 120 participant-condition runs.
 * **Exact memoisation.** Search and forest are a deterministic function of (weighted training
   set, parameters, integer random_state), kept in an LRU ``ModelCache`` keyed on exactly that;
   a hit returns what a fresh fit would. Predictions are memoised the same way.
