@@ -6,9 +6,10 @@ VENV ?= .venv
 # to (PYTHONDONTWRITEBYTECODE, set on some machines), every process the tests start (servers,
 # report processes, the command line) compiles scikit-learn, SciPy and the app again: about 7 s
 # of CPU each, most of a server's start. The install also compiles the libraries' bytecode
-# (--compile-bytecode), so the command line starts without compiling them even where
-# PYTHONDONTWRITEBYTECODE is set.
+# (--compile-bytecode, about 25 s), so the command line starts without compiling them even where
+# PYTHONDONTWRITEBYTECODE is set; CI, which writes the caches as it goes, passes COMPILE=.
 unexport PYTHONDONTWRITEBYTECODE
+COMPILE ?= --compile-bytecode
 PYTHON ?= python3
 BIN := $(VENV)/bin
 # The extras make, CI and the lock cover (the image installs the core and render only).
@@ -20,7 +21,7 @@ LOCK := requirements.lock
 $(BIN)/.installed: pyproject.toml $(LOCK)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet "$$(grep '^uv==' $(LOCK))"
-	$(BIN)/uv pip install --quiet --compile-bytecode --python $(BIN)/python -c $(LOCK) \
+	$(BIN)/uv pip install --quiet $(COMPILE) --python $(BIN)/python -c $(LOCK) \
 	  -e '.[$(EXTRAS)]'
 	touch $@
 
