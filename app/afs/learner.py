@@ -44,7 +44,8 @@ __all__ = ["STATE_VERSION", "Learner", "LearnerConfig", "QueryBatch", "SavedLear
 
 #: Version 2: independent streams, configs with features, query policy, query actions and p-hat
 #: source. Version 1 states are refused. (Version 2 states saved while the learner resolved
-#: ties also hold a ``tie_rng`` and a config ``tie_rule``; both are ignored.)
+#: ties also hold a ``tie_rng`` and a config ``tie_rule``; both are ignored.) Version 3 adds the
+#: NSE model's kept setting (``model_search``).
 STATE_VERSION = 3
 #: Version 2 has no ``model_search``: its next fit searches, as version 2's always did.
 READABLE_VERSIONS = (2, 3)

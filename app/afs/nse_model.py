@@ -242,11 +242,8 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
 
     def _seeds(self) -> tuple[int, int, int]:
         """(search, cross-validation, forest) seeds, the same at every fit of an int seed."""
-        if isinstance(self.random_state, int):
-            return _fit_seeds(self.random_state)
-        rng = np.random.default_rng(self.random_state)
-        search_seed, cv_seed, forest_seed = (int(v) for v in rng.integers(_SEED_BOUND, size=3))
-        return search_seed, cv_seed, forest_seed
+        draw = _memoised_fit_seeds if isinstance(self.random_state, int) else _fit_seeds
+        return draw(self.random_state)
 
     def _fit_weighted(self, X_p: np.ndarray, y_p: np.ndarray, c_p: np.ndarray,
                       space: Mapping[str, Any]) -> tuple[Any, dict[str, Any], tuple, tuple]:
@@ -301,12 +298,15 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
         return labels[inverse.reshape(-1)]
 
 
-@memoised("participants", maxsize=256)
-def _fit_seeds(random_state: int) -> tuple[int, int, int]:
-    """``NSEClassifier._seeds`` of an int seed (one per learner, hence bounded)."""
+def _fit_seeds(random_state: int | np.random.Generator | None) -> tuple[int, int, int]:
+    """(search, cross-validation, forest) seeds of a fit, drawn from ``random_state``."""
     rng = np.random.default_rng(random_state)
     search_seed, cv_seed, forest_seed = (int(v) for v in rng.integers(_SEED_BOUND, size=3))
     return search_seed, cv_seed, forest_seed
+
+
+#: ``_fit_seeds`` of an int seed, one per learner (hence bounded).
+_memoised_fit_seeds = memoised("participants", maxsize=256)(_fit_seeds)
 
 
 class _FinalForest:
