@@ -16,7 +16,7 @@ import numpy as np
 
 from app.afs.domains.base import FEATURE_SETS
 from app.afs.formats import QUERY_ACTIONS, Query
-from app.afs.nse_model import DEFAULT_N_ITER
+from app.afs.nse_model import DEFAULT_N_ITER, check_search_growth
 
 QUERY_POLICIES = ("primary", "learned")
 PHAT_SOURCES = ("prior", "feedback")
@@ -90,8 +90,7 @@ class LearnerConfig:
             raise ValueError(f"stopping must be 'budget' or 'kld', got {self.stopping!r}")
         if self.delta < 0:
             raise ValueError(f"delta must be non-negative, got {self.delta}")
-        if self.search_growth is not None and not self.search_growth > 1:
-            raise ValueError(f"search_growth must be None or > 1, got {self.search_growth}")
+        check_search_growth(self.search_growth)
         if self.kld_window < 1:
             raise ValueError(f"kld_window must be at least 1, got {self.kld_window}")
         for name, allowed in (("features", FEATURE_SETS), ("query_policy", QUERY_POLICIES),

@@ -190,8 +190,7 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
         counts = _check_counts(sample_weight, len(X))
         if self.cv < 2:
             raise ValueError(f"cv must be >= 2, got {self.cv}")
-        if self.search_growth is not None and not self.search_growth > 1:
-            raise ValueError(f"search_growth must be None or > 1, got {self.search_growth}")
+        check_search_growth(self.search_growth)
         X_p, y_p, c_p = weighted_training_set(X, y, counts)
         space = self.param_distributions or DEFAULT_PARAM_DISTRIBUTIONS
         key_space = space_key(space)
@@ -204,10 +203,10 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
         if outcome is None:
             outcome, self.cache_hit_ = self._cache().get_or_compute(
                 key, lambda: self._fit_weighted(X_p, y_p, c_p, space))
-            searched = bool(outcome[2])  # not a single label, not too few examples
-            self.search_state_ = ({"params": dict(outcome[1]), "n_examples": n_examples}
-                                  if self.search_growth is not None and searched else None)
         model, best, results, fits = outcome
+        if self.searched_:  # kept only if the search ran (not one label, not too few examples)
+            self.search_state_ = ({"params": dict(best), "n_examples": n_examples}
+                                  if self.search_growth is not None and results else None)
         self._model, self.best_params_, self.search_results_ = model, dict(best), results
         self.search_fits_ = fits
         self.classes_ = model.classes_
@@ -296,6 +295,12 @@ class NSEClassifier(ClassifierMixin, BaseEstimator):
         labels, _ = self._cache().get_or_compute(
             key, lambda: np.asarray(self._model.predict(X_u), dtype=np.int64))
         return labels[inverse.reshape(-1)]
+
+
+def check_search_growth(search_growth: float | None) -> None:
+    """``search_growth`` is None (search at every fit) or a factor above 1."""
+    if search_growth is not None and not search_growth > 1:
+        raise ValueError(f"search_growth must be None or > 1, got {search_growth}")
 
 
 def _fit_seeds(random_state: int | np.random.Generator | None) -> tuple[int, int, int]:
