@@ -10,11 +10,14 @@ COPY study_protocols ./study_protocols
 RUN pip wheel --no-cache-dir --no-deps --wheel-dir /dist .
 
 # The wheel's dependencies at the versions of requirements.lock (the render extra too, so
-# `afs-study render` runs in the image).
+# `afs-study render` runs in the image), with the bytecode of the docstring-free interpreter the
+# workers run (PYTHONOPTIMIZE=2, see app/api/serve.py) compiled too: the user cannot write it.
 FROM python:3.11-slim
 COPY --from=build /dist /dist
 COPY requirements.lock /tmp/requirements.lock
 RUN pip install --no-cache-dir -c /tmp/requirements.lock "$(ls /dist/*.whl)[render]" \
+    && python -m compileall -q -o 2 \
+       "$(python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" \
     && rm -rf /dist /tmp/requirements.lock \
     && useradd --system --uid 10001 --home-dir /data --no-create-home afs \
     && mkdir /data && chown afs:afs /data

@@ -10,10 +10,12 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import gc
+import json
 import logging
 import os
 import signal
 import sys
+from pathlib import Path
 
 from fastapi import FastAPI
 
@@ -34,6 +36,9 @@ def app_from_settings() -> FastAPI:
         logging.getLogger("uvicorn.error").warning(warning)
     app = create_app(settings.resolved_database_url(), token, settings.base_url,
                      settings=settings)
+    schema = os.environ.get("AFS_OPENAPI_FILE")  # ``serve`` built it (its docstrings kept)
+    if schema:
+        app.openapi_schema = json.loads(Path(schema).read_text(encoding="utf-8"))
     warm_up(app)
     return app
 

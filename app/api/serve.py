@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import os
 from typing import TYPE_CHECKING
@@ -65,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"Server processes:     {workers}")
     app.state.engine.dispose()
     _metrics_folder(settings, workers)
+    _lean_workers(app, settings, workers)
     # The workers build their own app from the same settings (app.api.asgi).
     os.environ.update(AFS_DATABASE_URL=url, AFS_ADMIN_TOKEN=token,
                       AFS_BASE_URL=settings.base_url, AFS_DATA_DIR=str(settings.data_dir),
@@ -88,6 +90,21 @@ def _metrics_folder(settings: Settings, workers: int) -> None:
     shutil.rmtree(folder, ignore_errors=True)
     folder.mkdir(parents=True)
     os.environ["PROMETHEUS_MULTIPROC_DIR"] = str(folder.resolve())
+
+
+def _lean_workers(app: FastAPI, settings: Settings, workers: int) -> None:
+    """Several workers run without docstrings (``PYTHONOPTIMIZE=2``, unless the environment
+    sets it): the numerical libraries' docstrings, some built at import (SciPy's distributions),
+    are about 20 MB of each worker's 200 (``benchmarks/worker_memory.py``). The API's schema,
+    whose descriptions are the routes' docstrings, is built here, where they are kept, and the
+    workers serve it from the file (``app.api.asgi``)."""
+    if workers < 2:
+        return
+    schema = settings.data_dir / "openapi.json"
+    schema.parent.mkdir(parents=True, exist_ok=True)
+    schema.write_text(json.dumps(app.openapi()), encoding="utf-8")
+    os.environ["AFS_OPENAPI_FILE"] = str(schema.resolve())
+    os.environ.setdefault("PYTHONOPTIMIZE", "2")
 
 
 def _first_start(app: FastAPI, base_url: str, demo: bool) -> None:

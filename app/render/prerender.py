@@ -16,8 +16,6 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 
-from tqdm import tqdm
-
 from app.afs.domains.base import TabularMDP
 from app.render.base import ClipRequest, Renderer, RenderSettings
 from app.render.clips import DEFAULT_CACHE_DIR, ClipCache, clip_requests, make_renderer
@@ -67,6 +65,8 @@ def prerender(mdp: TabularMDP, cache: ClipCache | str | Path = DEFAULT_CACHE_DIR
     -------
     PrerenderReport
     """
+    from tqdm import tqdm  # here: the server processes, which import this module, never draw
+
     cache = cache if isinstance(cache, ClipCache) else ClipCache(cache)
     settings = RenderSettings() if settings is None else settings
     requests = clip_requests(mdp) if requests is None else list(dict.fromkeys(requests))

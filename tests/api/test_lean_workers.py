@@ -9,14 +9,18 @@ import os
 import subprocess
 import sys
 
+import httpx
+import psutil
 import pytest
 
-from tests.server import ROOT
+from tests.conftest import BACKENDS
+from tests.server import ROOT, ServerProcess
 
 #: Only the report process imports these (app.api.report_jobs) ...
 HEAVY = ("matplotlib", "pingouin", "statsmodels", "seaborn", "pandas")
-#: ... and these only migrations (alembic, with mako and pygments) and drawing (PIL, pybullet).
-ELSEWHERE = ("alembic", "mako", "pygments", "PIL", "pybullet")
+#: ... and these only migrations (alembic, with mako and pygments), drawing (PIL, pybullet) and
+#: the command line's progress bars (tqdm).
+ELSEWHERE = ("alembic", "mako", "pygments", "PIL", "pybullet", "tqdm")
 #: Resident memory of an idle worker after warm-up, here on SQLite with a vase_pilot study:
 #: measured 190 MB on Linux, Python 3.11 (243 MB before pandas, Alembic with Mako and Pygments,
 #: PIL and numpy's f2py were kept out). On PostgreSQL with the demo study a worker holds more
@@ -69,3 +73,31 @@ def test_a_warmed_worker_has_no_migration_or_drawing_library(worker):
 
 def test_an_idle_worker_stays_small(worker):
     assert worker["rss_kb"] / 1024 < IDLE_RSS_MB, worker["rss_kb"] / 1024
+
+
+@pytest.mark.skipif("postgresql" not in BACKENDS, reason="several workers need PostgreSQL")
+def test_several_workers_run_without_docstrings_and_serve_the_documented_schema(
+        request, tmp_path):
+    """``serve`` starts several workers with ``PYTHONOPTIMIZE=2`` (the libraries' docstrings
+    are about a tenth of a worker) and hands them the schema it built with the routes'
+    docstrings, so the API's documentation is the same as one process's."""
+    from app.api.main import create_app
+
+    url = request.getfixturevalue("_migrated_postgresql")
+    server = ServerProcess(url, tmp_path, "x" * 40, ["--workers", "2"])
+    server.start()
+    try:
+        served = httpx.get(f"{server.url}/openapi.json", timeout=60).raise_for_status().json()
+        workers = [psutil.Process(pid) for pid in server.worker_pids()]
+        assert len(workers) == 2
+        assert all(w.environ().get("PYTHONOPTIMIZE") == "2" for w in workers)
+        assert all(w.memory_info().rss / 2**20 < IDLE_RSS_MB for w in workers), [
+            w.memory_info().rss / 2**20 for w in workers]
+    finally:
+        server.stop()
+    app = create_app(url, "x" * 40, server.url)
+    assert served == app.openapi()
+    described = [op for path in served["paths"].values() for op in path.values()
+                 if op.get("description")]
+    assert len(described) > 10  # the routes' docstrings, which the workers do not have
+    app.state.engine.dispose()
