@@ -24,7 +24,8 @@ ELSEWHERE = ("alembic", "mako", "pygments", "PIL", "pybullet", "tqdm")
 #: Resident memory of an idle worker after warm-up, here on SQLite with a vase_pilot study:
 #: measured 190 MB on Linux, Python 3.11 (243 MB before pandas, Alembic with Mako and Pygments,
 #: PIL and numpy's f2py were kept out). On PostgreSQL with the demo study a worker holds more
-#: (psycopg, the dialect): 209 MB, 213 MB after some requests (benchmarks/worker_memory.py).
+#: (psycopg, the dialect): 205-213 MB with docstrings, 187-189 MB as ``serve`` starts several
+#: workers, without them (benchmarks/worker_memory.py).
 IDLE_RSS_MB = 200
 
 _SETUP = """
