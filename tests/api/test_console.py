@@ -5,7 +5,6 @@ from __future__ import annotations
 import io
 
 import pandas as pd
-import pytest
 from sqlalchemy import func, select
 
 from app.analysis.exports import EXPORT_NAMES
@@ -223,17 +222,17 @@ def _csv(client, study: int, name: str) -> pd.DataFrame:
     return pd.read_csv(io.StringIO(response.text))
 
 
-@pytest.mark.parametrize("path", ["analysis", "report.html"])
-def test_the_report_is_served_to_the_experimenter(client, path):
+def test_the_report_is_served_to_the_experimenter(client):
+    """The analysis (JSON with the report's HTML) and the report page, of one finished study."""
     study, (p, q) = _study(client)
     for token, seed in ((p["token"], 1), (q["token"], 2)):
         run_to_end(client, token, make_bot("vase_pilot", seed=seed))
-    response = client.get(f"/api/studies/{study}/{path}", headers=AUTH)
+    response = client.get(f"/api/studies/{study}/analysis", headers=AUTH)
     assert response.status_code == 200
-    if path == "analysis":
-        body = response.json()
-        assert body["analysis"]["n_participants"] == 2
-        assert "<h2>Across learning conditions</h2>" in body["html"]
-        assert "data:image/png;base64," in body["html"]
-    else:
-        assert response.text.startswith("<!doctype html>")
+    body = response.json()
+    assert body["analysis"]["n_participants"] == 2
+    assert "<h2>Across learning conditions</h2>" in body["html"]
+    assert "data:image/png;base64," in body["html"]
+    response = client.get(f"/api/studies/{study}/report.html", headers=AUTH)
+    assert response.status_code == 200
+    assert response.text.startswith("<!doctype html>")

@@ -84,20 +84,30 @@ def test_afs_penalty_at_the_largest_budget_is_below_naive_on_every_domain(quick)
 
 
 def test_same_seed_gives_the_same_results_whatever_the_jobs_and_chunks(quick, tmp_path):
+    """One process running both trials of a domain in one task (one model cache for both)
+    gives the rows of the quick run, which ran them on two processes, one trial per task."""
     subset = ["--quick", "--domains", "vase", "delivery", "--methods", "afs", "ri", "naive",
               "--trials", "2", "--stopping", "budget", "kld", "--clustering", "kmeans",
               "--clusters", "3", "--utility", "paper"]
-    assert _simulate(tmp_path / "a", *subset, "--jobs", "1") == 0
-    assert _simulate(tmp_path / "b", *subset, "--jobs", "2", "--trials-per-task", "1") == 0
-    a, b = _results(tmp_path / "a"), _results(tmp_path / "b")
-    pd.testing.assert_frame_equal(a, b)
-    # A subset of the quick run reproduces the quick run's rows for those trials.
-    full = _results(quick)
+    assert _simulate(tmp_path / "a", *subset, "--jobs", "1", "--trials-per-task", "2") == 0
+    a = _results(tmp_path / "a")
+    # domains x trials x budgets x (three methods, and AFS with KLD stopping: a variant)
+    assert len(a) == 2 * 2 * 4 * (3 + 1)
+    config = json.loads((quick / "config.json").read_text())["parameters"]
+    assert (config["jobs"], config["trials_per_task"]) == (2, None)  # the default: 1 a task
     keys = ["domain", "method", "variant", "budget", "trial"]
-    same = full.merge(a[keys], on=keys).sort_values(keys).reset_index(drop=True)
+    same = _results(quick).merge(a[keys], on=keys).sort_values(keys).reset_index(drop=True)
     pd.testing.assert_frame_equal(same, a.sort_values(keys).reset_index(drop=True))
-    assert _simulate(tmp_path / "c", *subset, "--seed", "1") == 0
-    assert not _results(tmp_path / "c").equals(a)
+    # Another seed, another run: one of those (domain, method, trial) runs differs.
+    one = ["--quick", "--domains", "vase", "--methods", "afs", "--trials", "1",
+           "--stopping", "budget", "--clustering", "kmeans", "--clusters", "3",
+           "--utility", "paper"]
+    assert _simulate(tmp_path / "c", *one, "--seed", "1") == 0
+    c = _results(tmp_path / "c")
+    seed_0 = a.merge(c[keys], on=keys).sort_values(keys).reset_index(drop=True)
+    assert len(seed_0) == len(c) == 4
+    assert not seed_0[["penalty", "queries_total"]].equals(
+        c.sort_values(keys).reset_index(drop=True)[["penalty", "queries_total"]])
 
 
 @pytest.mark.parametrize(("options", "named"), [
