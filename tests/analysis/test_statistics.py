@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -91,12 +94,22 @@ def test_participants(results: pd.DataFrame) -> set[int]:
 test_participants.__test__ = False  # a helper, not a test
 
 
-def test_the_database_and_the_csv_give_the_same_analysis(simulated_study, export_dir, tmp_path):
-    assert main(["analyze", "--study", str(simulated_study.study_id), "--out", str(tmp_path / "db"),
-                 "--database-url", simulated_study.database_url]) == 0
+@pytest.fixture(scope="module")
+def study_report(simulated_study, tmp_path_factory) -> tuple[Path, str]:
+    """``afs-study analyze --study`` of the simulated study, run once: its folder and what it
+    printed (read only)."""
+    out = tmp_path_factory.mktemp("study-report") / "report"
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert main(["analyze", "--study", str(simulated_study.study_id), "--out", str(out),
+                     "--database-url", simulated_study.database_url]) == 0
+    return out, printed.getvalue()
+
+
+def test_the_database_and_the_csv_give_the_same_analysis(study_report, export_dir, tmp_path):
     assert main(["analyze", "--long-csv", str(export_dir / "questionnaires.csv"),
                  "--out", str(tmp_path / "csv")]) == 0
-    from_db = json.loads((tmp_path / "db" / "analysis.json").read_text())
+    from_db = json.loads((study_report[0] / "analysis.json").read_text())
     from_csv = json.loads((tmp_path / "csv" / "analysis.json").read_text())
     strip = [{k: t[k] for k in ("key", "levels", "n", "anova", "posthoc", "descriptives")}
              for t in from_db["tests"]]
@@ -110,11 +123,8 @@ def test_the_database_and_the_csv_give_the_same_analysis(simulated_study, export
     assert len(scores) > 0
 
 
-def test_the_report_has_every_test_and_a_box_plot_each(simulated_study, tmp_path, capsys):
-    out = tmp_path / "report"
-    assert main(["analyze", "--study", str(simulated_study.study_id), "--out", str(out),
-                 "--database-url", simulated_study.database_url]) == 0
-    printed = capsys.readouterr().out
+def test_the_report_has_every_test_and_a_box_plot_each(study_report):
+    out, printed = study_report
     assert "NASA-TLX workload" in printed and "F(3, 9)" in printed
     analysis = json.loads((out / "analysis.json").read_text())
     markdown = (out / "report.md").read_text()
