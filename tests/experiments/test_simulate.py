@@ -93,8 +93,10 @@ def test_same_seed_gives_the_same_results_whatever_the_jobs_and_chunks(quick, tm
     a = _results(tmp_path / "a")
     # domains x trials x budgets x (three methods, and AFS with KLD stopping: a variant)
     assert len(a) == 2 * 2 * 4 * (3 + 1)
-    config = json.loads((quick / "config.json").read_text())["parameters"]
-    assert (config["jobs"], config["trials_per_task"]) == (2, None)  # the default: 1 a task
+    config = json.loads((quick / "config.json").read_text())
+    spec = config["parameters"]
+    assert spec["jobs"] == 2
+    assert config["runtime"]["tasks"] == len(spec["domains"]) * spec["trials"]  # 1 trial each
     keys = ["domain", "method", "variant", "budget", "trial"]
     same = _results(quick).merge(a[keys], on=keys).sort_values(keys).reset_index(drop=True)
     pd.testing.assert_frame_equal(same, a.sort_values(keys).reset_index(drop=True))
